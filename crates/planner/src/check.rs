@@ -1,0 +1,121 @@
+//! The exact check every plan passes before it leaves the planner. It shares
+//! no code with the convexified constraints: arc length by accurate
+//! quadrature, curvature by its closed-form maximum, clearance by the exact
+//! closest approach in each obstacle's moving frame.
+
+use crate::bezier::QuadBezier;
+use crate::limits::Limits;
+use crate::obstacles::Obstacle;
+
+/// Tolerances of the exact check. The planner plans with small margins
+/// inside these, so a converged plan passes with room to spare.
+#[derive(Debug, Clone, Copy)]
+pub struct Tolerance {
+    pub length: f64,
+    pub curvature_relative: f64,
+    pub clearance: f64,
+    pub continuity: f64,
+}
+
+impl Default for Tolerance {
+    fn default() -> Self {
+        Tolerance {
+            length: 1e-9,
+            curvature_relative: 1e-9,
+            clearance: 0.0,
+            continuity: 1e-9,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Violation {
+    TooShort { segment: usize, length: f64 },
+    TooLong { segment: usize, length: f64 },
+    TooTight { segment: usize, radius: f64 },
+    TooSlow { segment: usize, speed: f64 },
+    TooFast { segment: usize, speed: f64 },
+    Collision { segment: usize, obstacle: usize, clearance: f64 },
+    Discontinuous { joint: usize, mismatch: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub struct Verdict {
+    pub violations: Vec<Violation>,
+    /// Least clearance to any checked obstacle, m (infinite if none).
+    pub min_clearance: f64,
+}
+
+impl Verdict {
+    pub fn is_feasible(&self) -> bool {
+        self.violations.is_empty()
+    }
+}
+
+/// Checks a chain of segments; segment i is flown over
+/// [start_time + i·Δt, start_time + (i+1)·Δt]. `short_last` allows the final
+/// segment below ℓ_min (the documented fallback for an unreachable goal).
+pub fn check_chain(
+    curves: &[QuadBezier],
+    start_time: f64,
+    limits: &Limits,
+    obstacles: &[Obstacle],
+    short_last: bool,
+    tol: &Tolerance,
+) -> Verdict {
+    let mut violations = Vec::new();
+    let mut min_clearance = f64::INFINITY;
+    let dt = limits.segment_time;
+    for (i, c) in curves.iter().enumerate() {
+        let length = c.arc_length();
+        let last = i + 1 == curves.len();
+        if length < limits.min_length - tol.length && !(short_last && last) {
+            violations.push(Violation::TooShort { segment: i, length });
+        }
+        if length > limits.max_length + tol.length {
+            violations.push(Violation::TooLong { segment: i, length });
+        }
+        let kappa = c.max_curvature();
+        if limits.min_turn_radius > 0.0 && kappa * limits.min_turn_radius > 1.0 + tol.curvature_relative {
+            violations.push(Violation::TooTight {
+                segment: i,
+                radius: 1.0 / kappa,
+            });
+        }
+        if limits.instantaneous_speed_limits {
+            // |B'| is the norm of an affine function: its maximum is at an end
+            // and its minimum at the slowest parameter.
+            let fastest = c.derivative(0.0).norm().max(c.derivative(1.0).norm()) / dt;
+            let slowest = c.derivative(c.slowest_parameter()).norm() / dt;
+            if fastest > limits.max_speed() * (1.0 + tol.curvature_relative) {
+                violations.push(Violation::TooFast { segment: i, speed: fastest });
+            }
+            if slowest < limits.min_speed() * (1.0 - tol.curvature_relative) && !(short_last && last) {
+                violations.push(Violation::TooSlow { segment: i, speed: slowest });
+            }
+        }
+        let t0 = start_time + i as f64 * dt;
+        for (j, o) in obstacles.iter().enumerate() {
+            let clearance = o.clearance(c, t0, dt);
+            min_clearance = min_clearance.min(clearance);
+            if clearance < tol.clearance {
+                violations.push(Violation::Collision {
+                    segment: i,
+                    obstacle: j,
+                    clearance,
+                });
+            }
+        }
+        if i > 0 {
+            let prev = &curves[i - 1];
+            let mismatch = (prev.p[2] - c.p[0]).norm() + (prev.derivative(1.0) - c.derivative(0.0)).norm();
+            if mismatch > tol.continuity * (1.0 + c.p[0].norm()) {
+                violations.push(Violation::Discontinuous { joint: i, mismatch });
+            }
+        }
+    }
+    Verdict {
+        violations,
+        min_clearance,
+    }
+}

@@ -1,0 +1,475 @@
+//! One receding-horizon window: which obstacles it sees, its starting
+//! guesses, the multi-start solve, and the arrival rule.
+
+use crate::aircraft::Aircraft;
+use crate::bezier::{QuadBezier, Vec2};
+use crate::error::{invalid, require_finite, require_finite_point};
+use crate::objectives::{CostContext, Objective};
+use crate::obstacles::ObstacleField;
+use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
+use crate::{Limits, PlanError};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Everything that shapes a plan besides the state and the obstacles.
+#[derive(Debug, Clone, Copy)]
+pub struct PlannerConfig {
+    pub limits: Limits,
+    pub aircraft: Aircraft,
+    pub objective: Objective,
+    /// m, the segments planned per window (the first is flown).
+    pub segments_per_window: usize,
+    /// Obstacles whose boundary is farther than this from the UAV are not
+    /// seen, m. `None` means the paper's m·ℓ_max.
+    pub field_of_view: Option<f64>,
+    /// Added to every obstacle radius, m.
+    pub safety_margin: f64,
+    pub start_policy: StartPolicy,
+    pub scp: ScpSettings,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            limits: Limits::default(),
+            aircraft: Aircraft::default(),
+            objective: Objective::Length,
+            segments_per_window: 3,
+            field_of_view: None,
+            safety_margin: 0.0,
+            start_policy: StartPolicy::Paper,
+            scp: ScpSettings::default(),
+        }
+    }
+}
+
+/// How many starting guesses a window solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartPolicy {
+    /// The paper's three starts, always all of them, best feasible kept; the
+    /// fan of extra starts only when all three fail.
+    Paper,
+    /// Stop at the first feasible start (warm start first): fastest.
+    FirstFeasible,
+}
+
+/// Maximum number of segments a window may plan.
+pub const MAX_SEGMENTS_PER_WINDOW: usize = 8;
+
+impl PlannerConfig {
+    pub fn field_of_view(&self) -> f64 {
+        self.field_of_view
+            .unwrap_or(self.segments_per_window as f64 * self.limits.max_length)
+    }
+
+    pub fn validate(&self) -> Result<(), PlanError> {
+        self.limits.validate()?;
+        self.aircraft.validate()?;
+        if !(1..=MAX_SEGMENTS_PER_WINDOW).contains(&self.segments_per_window) {
+            return Err(invalid(
+                "segments_per_window",
+                format!("must be in 1..={MAX_SEGMENTS_PER_WINDOW}, got {}", self.segments_per_window),
+            ));
+        }
+        if let Some(f) = self.field_of_view {
+            crate::error::require_positive("field_of_view", f)?;
+        }
+        require_finite("safety_margin", self.safety_margin)?;
+        if self.safety_margin < 0.0 {
+            return Err(invalid("safety_margin", "must be ≥ 0"));
+        }
+        Ok(())
+    }
+
+    pub(crate) fn cost(&self) -> CostContext {
+        CostContext {
+            objective: self.objective,
+            aircraft: self.aircraft,
+            optimal_energy_per_metre: self.aircraft.optimal_cruise().1,
+            max_speed: self.limits.max_speed(),
+            segment_time: self.limits.segment_time,
+        }
+    }
+}
+
+/// Where the UAV is when a window is planned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    pub position: Vec2,
+    /// Velocity, m/s; `None` leaves the heading and speed free (mission start).
+    pub velocity: Option<Vec2>,
+    /// Mission time, s.
+    pub time: f64,
+}
+
+impl State {
+    fn validate(&self) -> Result<(), PlanError> {
+        require_finite_point("state.position", &self.position)?;
+        require_finite("state.time", self.time)?;
+        if let Some(v) = self.velocity {
+            require_finite_point("state.velocity", &v)?;
+            if v.norm() < 1e-9 {
+                return Err(invalid(
+                    "state.velocity",
+                    "must be non-zero: a fixed-wing aircraft cannot hover; omit it to leave the heading free",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One planned segment, flown over [start_time, start_time + duration].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub curve: QuadBezier,
+    pub start_time: f64,
+    pub duration: f64,
+}
+
+impl Segment {
+    pub fn end_time(&self) -> f64 {
+        self.start_time + self.duration
+    }
+
+    pub fn length(&self) -> f64 {
+        self.curve.arc_length()
+    }
+
+    /// Mean speed, m/s.
+    pub fn speed(&self) -> f64 {
+        self.length() / self.duration
+    }
+
+    /// Velocity at the segment's end, m/s.
+    pub fn end_velocity(&self) -> Vec2 {
+        self.curve.derivative(1.0) / self.duration
+    }
+}
+
+/// Which guess a solve started from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartKind {
+    /// The previous window shifted by one, plus 0.75 ℓ_max toward the goal.
+    Previous,
+    /// Toward the goal, turning as fast as allowed.
+    GoalDirected,
+    /// The paper's guess curving to the right of the goal line (+x for the
+    /// paper's diagonal mission).
+    CurveRight,
+    /// The paper's guess curving to the left (+y for the diagonal mission).
+    CurveLeft,
+    /// An extra guess at a fixed heading offset from the goal line, rad.
+    Fan(f64),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StartReport {
+    pub kind: StartKind,
+    /// Segments in the window this start solved (fewer when arriving).
+    pub segments: usize,
+    pub feasible: bool,
+    pub objective: f64,
+    pub stats: ScpStats,
+}
+
+/// The outcome of one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowPlan {
+    /// The planned segments; the first is the one to fly.
+    pub segments: Vec<Segment>,
+    /// The plan ends exactly at the goal.
+    pub reaches_goal: bool,
+    /// The last segment is shorter than ℓ_min (the arrival fallback).
+    pub short_last: bool,
+    pub objective_value: f64,
+    pub winning_start: StartKind,
+    pub starts: Vec<StartReport>,
+    pub stats: ScpStats,
+    /// Least exact clearance to the obstacles this window saw, m.
+    pub min_clearance: f64,
+    /// Obstacles the window saw.
+    pub obstacles_in_view: usize,
+    /// The time budget ran out before every start was tried.
+    pub deadline_reached: bool,
+    pub wall_time_ms: f64,
+}
+
+/// Inputs of one window, borrowed.
+#[derive(Debug, Clone, Copy)]
+pub struct WindowRequest<'a> {
+    pub state: State,
+    pub goal: Vec2,
+    pub field: &'a ObstacleField,
+    pub config: &'a PlannerConfig,
+    /// The previous window's segments (the first of them just flown).
+    pub previous: Option<&'a [Segment]>,
+    pub deadline: Option<Instant>,
+}
+
+fn angle_of(v: &Vec2) -> f64 {
+    v.y.atan2(v.x)
+}
+
+fn unit(angle: f64) -> Vec2 {
+    Vec2::new(angle.cos(), angle.sin())
+}
+
+fn wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    (a + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI
+}
+
+/// A guess built by steering: each segment's end tangent turns toward
+/// `target(i)` by at most `max_turn`, with the chain's C1 rule deciding the
+/// middle control points, so the guess is a valid chain by construction.
+fn steer(problem: &WindowProblem, target: &dyn Fn(usize) -> f64, length: f64, max_turn: f64) -> Vec<QuadBezier> {
+    let mut p0 = problem.start;
+    let mut d_prev = problem
+        .start_tangent
+        .unwrap_or_else(|| unit(target(0)) * (0.5 * length));
+    let mut out = Vec::with_capacity(problem.segments);
+    for i in 0..problem.segments {
+        let heading = angle_of(&d_prev);
+        let turn = wrap(target(i) - heading).clamp(-max_turn, max_turn);
+        let half = (length - d_prev.norm()).clamp(0.3 * length, 0.7 * length);
+        let d = unit(heading + turn) * half;
+        let p1 = p0 + d_prev;
+        let p2 = p1 + d;
+        out.push(QuadBezier::new(p0, p1, p2));
+        p0 = p2;
+        d_prev = d;
+    }
+    out
+}
+
+/// The segment length the objective prefers when nothing is in the way.
+fn cruise_length(config: &PlannerConfig) -> f64 {
+    let l = &config.limits;
+    let mid = 0.5 * (l.min_length + l.max_length);
+    let preferred = match config.objective {
+        Objective::Length => mid,
+        Objective::Time => l.max_length,
+        Objective::Energy => config.aircraft.optimal_cruise().0 * l.segment_time,
+    };
+    preferred.clamp(l.min_length + 0.05 * (l.max_length - l.min_length), l.max_length - 0.05 * (l.max_length - l.min_length))
+}
+
+fn guesses(problem: &WindowProblem, config: &PlannerConfig, previous: Option<&[Segment]>) -> Vec<(StartKind, Vec<f64>)> {
+    let goal_dir = angle_of(&(problem.goal - problem.start));
+    let l = cruise_length(config);
+    let r = config.limits.min_turn_radius.max(1e-6);
+    let max_turn = (l / (2.5 * r)).min(1.0);
+    let m = problem.segments as f64;
+    let to_goal = |p: Vec2| angle_of(&(problem.goal - p));
+    let mut out = Vec::new();
+    if let Some(prev) = previous.filter(|p| p.len() >= 2) {
+        let mut curves: Vec<QuadBezier> = prev[1..].iter().map(|s| s.curve).collect();
+        curves.truncate(problem.segments);
+        while curves.len() < problem.segments {
+            let last = *curves.last().expect("at least one segment");
+            let p0 = last.p[2];
+            let p1 = p0 * 2.0 - last.p[1];
+            let p2 = p0 + unit(to_goal(p0)) * (0.75 * config.limits.max_length);
+            curves.push(QuadBezier::new(p0, p1, p2));
+        }
+        if problem.terminal {
+            curves.last_mut().expect("at least one segment").p[2] = problem.goal;
+        }
+        out.push((StartKind::Previous, problem.decision_vector(&curves)));
+    }
+    let goal_directed = steer(problem, &|_| goal_dir, l, max_turn);
+    out.push((StartKind::GoalDirected, problem.decision_vector(&goal_directed)));
+    let quarter = std::f64::consts::FRAC_PI_4;
+    for (kind, side) in [(StartKind::CurveRight, -1.0), (StartKind::CurveLeft, 1.0)] {
+        let c = steer(problem, &|i| goal_dir + side * quarter * (i as f64 + 1.0) / m, l, max_turn);
+        out.push((kind, problem.decision_vector(&c)));
+    }
+    out
+}
+
+fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKind, Vec<f64>)> {
+    let goal_dir = angle_of(&(problem.goal - problem.start));
+    let r = config.limits.min_turn_radius.max(1e-6);
+    let mut out = Vec::new();
+    for offset in [0.4, -0.4, 0.8, -0.8, 1.2, -1.2, 1.7, -1.7] {
+        for l in [cruise_length(config), config.limits.min_length * 1.02] {
+            let max_turn = (l / (2.5 * r)).min(1.0);
+            let c = steer(problem, &|_| goal_dir + offset, l, max_turn);
+            out.push((StartKind::Fan(offset), problem.decision_vector(&c)));
+        }
+    }
+    out
+}
+
+struct Best {
+    curves: Vec<QuadBezier>,
+    objective: f64,
+    kind: StartKind,
+    terminal: bool,
+    short_last: bool,
+    min_clearance: f64,
+}
+
+/// Plans one window. Every returned plan has passed the exact check against
+/// the obstacles in view; when no start yields such a plan the answer is
+/// `PlanError::Infeasible`, never a path that breaks a limit.
+pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
+    let began = Instant::now();
+    let config = req.config;
+    config.validate()?;
+    req.state.validate()?;
+    require_finite_point("goal", &req.goal)?;
+    req.field.validate()?;
+    if let Some(id) = req.field.covering(req.state.position, req.state.time) {
+        return Err(invalid("state.position", format!("lies inside {}", id.field())));
+    }
+    if let Some(id) = req.field.covering(req.goal, req.state.time) {
+        if req.field.obstacles[req.field.ids.iter().position(|x| *x == id).unwrap_or(0)].is_static() {
+            return Err(invalid("goal", format!("lies inside {}", id.field())));
+        }
+    }
+    let limits = config.limits;
+    let dt = limits.segment_time;
+    let m = config.segments_per_window;
+    let view = req.field.in_view(
+        req.state.position,
+        req.state.time,
+        m as f64 * dt,
+        config.field_of_view(),
+        config.safety_margin,
+    );
+    let cost = config.cost();
+    let start_tangent = req.state.velocity.map(|v| v * (0.5 * dt));
+    let distance = (req.goal - req.state.position).norm();
+    let base = WindowProblem {
+        start: req.state.position,
+        start_tangent,
+        start_time: req.state.time,
+        segments: m,
+        goal: req.goal,
+        terminal: false,
+        short_last: false,
+        obstacles: &view.obstacles,
+        limits,
+        cost,
+        settings: config.scp,
+    };
+
+    let mut reports = Vec::new();
+    let mut stats = ScpStats::default();
+    let mut best: Option<Best> = None;
+    let mut deadline_reached = false;
+    let solve = |problem: &WindowProblem, starts: Vec<(StartKind, Vec<f64>)>, stop_at_first: bool, best: &mut Option<Best>, reports: &mut Vec<StartReport>, stats: &mut ScpStats, deadline_reached: &mut bool| {
+        for (kind, z0) in starts {
+            if req.deadline.is_some_and(|d| Instant::now() >= d) {
+                *deadline_reached = true;
+                return;
+            }
+            let outcome = Solver::new(problem).run(z0, req.deadline);
+            stats.iterations += outcome.stats.iterations;
+            stats.solves += outcome.stats.solves;
+            stats.rejected_steps += outcome.stats.rejected_steps;
+            stats.solver_failures += outcome.stats.solver_failures;
+            stats.max_rows = stats.max_rows.max(outcome.stats.max_rows);
+            let feasible = outcome.verdict.is_feasible();
+            // Compare across arrival choices on the exact objective; the time
+            // objective of an arriving window is its segment count.
+            reports.push(StartReport {
+                kind,
+                segments: problem.segments,
+                feasible,
+                objective: outcome.objective,
+                stats: outcome.stats,
+            });
+            if feasible && best.as_ref().is_none_or(|b| outcome.objective < b.objective - 1e-12) {
+                *best = Some(Best {
+                    curves: outcome.curves,
+                    objective: outcome.objective,
+                    kind,
+                    terminal: problem.terminal,
+                    short_last: problem.short_last,
+                    min_clearance: outcome.verdict.min_clearance,
+                });
+                if stop_at_first {
+                    return;
+                }
+            }
+        }
+    };
+    let lazy = config.start_policy == StartPolicy::FirstFeasible;
+
+    // Arrival: when the goal is within reach, plan k ≤ m segments that end
+    // exactly at it, each within [ℓ_min, ℓ_max]; the shortest-time k first.
+    if distance <= m as f64 * limits.max_length {
+        let k_lo = ((distance / limits.max_length).ceil() as usize).max(1);
+        for short_last in [false, true] {
+            for k in k_lo..=m {
+                let problem = WindowProblem {
+                    segments: k,
+                    terminal: true,
+                    short_last,
+                    ..base.clone()
+                };
+                let starts = guesses(&problem, config, req.previous);
+                solve(&problem, starts, lazy, &mut best, &mut reports, &mut stats, &mut deadline_reached);
+                if best.is_some() && (lazy || config.objective == Objective::Time) {
+                    break;
+                }
+            }
+            // The shorter last segment is only a fallback when no full-length
+            // arrival exists, and only when the goal is closer than ℓ_min.
+            if best.is_some() || distance >= limits.max_length {
+                break;
+            }
+        }
+    }
+    if best.is_none() && !deadline_reached {
+        let starts = guesses(&base, config, req.previous);
+        solve(&base, starts, lazy, &mut best, &mut reports, &mut stats, &mut deadline_reached);
+        if best.is_none() && !deadline_reached {
+            solve(&base, fan_guesses(&base, config), true, &mut best, &mut reports, &mut stats, &mut deadline_reached);
+        }
+    }
+    let Some(best) = best else {
+        let reason = if deadline_reached {
+            "the time budget ran out before any start reached a feasible plan".to_string()
+        } else {
+            format!(
+                "none of {} starting guesses converged to a plan that clears the {} obstacles in view within the flight limits",
+                reports.len(),
+                view.len()
+            )
+        };
+        return if deadline_reached {
+            Err(PlanError::Solver { reason })
+        } else {
+            Err(PlanError::Infeasible { reason })
+        };
+    };
+    let segments = best
+        .curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Segment {
+            curve: *c,
+            start_time: req.state.time + i as f64 * dt,
+            duration: dt,
+        })
+        .collect();
+    Ok(WindowPlan {
+        segments,
+        reaches_goal: best.terminal,
+        short_last: best.short_last,
+        objective_value: best.objective,
+        winning_start: best.kind,
+        starts: reports,
+        stats,
+        min_clearance: best.min_clearance,
+        obstacles_in_view: view.len(),
+        deadline_reached,
+        wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+    })
+}

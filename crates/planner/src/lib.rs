@@ -1,0 +1,23 @@
+//! uavplan's planning core: a receding-horizon planner whose path is a C1
+//! chain of quadratic Bézier segments, each window solved by sequential
+//! convex programming on Clarabel, every returned plan checked exactly.
+
+pub mod aircraft;
+pub mod bezier;
+pub mod check;
+pub mod error;
+pub mod limits;
+pub mod mission;
+pub mod objectives;
+pub mod obstacles;
+pub mod quadrature;
+pub mod scenario;
+pub mod horizon;
+pub mod scp;
+
+pub use aircraft::Aircraft;
+pub use bezier::{QuadBezier, Vec2};
+pub use error::PlanError;
+pub use limits::Limits;
+pub use objectives::Objective;
+pub use obstacles::{Obstacle, ObstacleField, ObstacleId, ObstacleKind};

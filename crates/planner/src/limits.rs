@@ -1,0 +1,64 @@
+//! Flight limits: segment duration, segment length (hence speed) and turn
+//! radius.
+
+use serde::{Deserialize, Serialize};
+
+/// Paper defaults: Δt = 1 s, ℓ ∈ [10, 15] m, r_turn = 5 m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Limits {
+    /// Δt, the time to fly one segment, s.
+    pub segment_time: f64,
+    /// ℓ_min, the shortest arc length of a segment, m (sets V_min = ℓ_min/Δt).
+    pub min_length: f64,
+    /// ℓ_max, the longest arc length of a segment, m (sets V_max = ℓ_max/Δt).
+    pub max_length: f64,
+    /// The smallest turn radius anywhere on the path, m.
+    pub min_turn_radius: f64,
+    /// Also bound the instantaneous speed |B'(t)|/Δt to [V_min, V_max] along
+    /// every segment, not only its mean. Off by default, as in the paper.
+    pub instantaneous_speed_limits: bool,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            segment_time: 1.0,
+            min_length: 10.0,
+            max_length: 15.0,
+            min_turn_radius: 5.0,
+            instantaneous_speed_limits: false,
+        }
+    }
+}
+
+impl Limits {
+    pub fn min_speed(&self) -> f64 {
+        self.min_length / self.segment_time
+    }
+
+    pub fn max_speed(&self) -> f64 {
+        self.max_length / self.segment_time
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), crate::PlanError> {
+        use crate::error::{invalid, require_finite, require_positive};
+        require_positive("limits.segment_time", self.segment_time)?;
+        require_positive("limits.min_length", self.min_length)?;
+        require_positive("limits.max_length", self.max_length)?;
+        require_finite("limits.min_turn_radius", self.min_turn_radius)?;
+        if self.min_turn_radius < 0.0 {
+            return Err(invalid("limits.min_turn_radius", "must be ≥ 0"));
+        }
+        if self.min_length >= self.max_length {
+            return Err(invalid(
+                "limits.min_length",
+                format!(
+                    "must be less than limits.max_length ({} ≥ {})",
+                    self.min_length, self.max_length
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,412 @@
+//! The receding-horizon mission (fly one segment, plan again) and the
+//! full-knowledge optimisation of a whole mission at once.
+
+use crate::bezier::{QuadBezier, Vec2};
+use crate::check::{check_chain, Tolerance};
+use crate::error::{invalid, require_finite_point};
+use crate::horizon::{plan_window, PlannerConfig, Segment, StartKind, State, WindowPlan, WindowRequest};
+use crate::objectives::{segment_energy, Objective};
+use crate::obstacles::ObstacleField;
+use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
+use crate::PlanError;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// A whole mission: where from, where to, what is in the way, how to fly.
+#[derive(Debug, Clone)]
+pub struct Mission {
+    pub start: Vec2,
+    pub goal: Vec2,
+    /// `None` leaves the initial heading and speed to the planner.
+    pub start_velocity: Option<Vec2>,
+    pub field: ObstacleField,
+    pub config: PlannerConfig,
+    /// Windows before the mission gives up; `None` picks a bound from the
+    /// straight-line distance.
+    pub max_steps: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionStatus {
+    /// The last committed segment ends exactly at the goal.
+    ReachedGoal,
+    /// A window found no safe plan and no earlier plan was left to fly.
+    NoFeasiblePlan,
+    /// The distance to the goal stopped shrinking for many windows.
+    Stuck,
+    StepBudgetExhausted,
+    /// The caller's time budget ran out.
+    Deadline,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowOutcome {
+    /// A fresh plan was found and its first segment flown.
+    Planned,
+    /// No fresh plan; the previous window's next segment, still clear of
+    /// everything now in view, was flown instead.
+    FlewPreviousPlan,
+    Failed,
+}
+
+/// Per-window record of a mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowReport {
+    pub index: usize,
+    pub time: f64,
+    pub outcome: WindowOutcome,
+    pub stats: ScpStats,
+    pub starts_tried: usize,
+    pub starts_feasible: usize,
+    pub winning_start: Option<StartKind>,
+    pub obstacles_in_view: usize,
+    pub wall_time_ms: f64,
+    pub reason: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MissionMetrics {
+    pub length: f64,
+    pub time: f64,
+    pub energy: f64,
+    /// Exact least clearance to every obstacle of the mission, m.
+    pub min_clearance: f64,
+    pub segments: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissionResult {
+    pub status: MissionStatus,
+    pub reason: Option<String>,
+    pub segments: Vec<Segment>,
+    pub windows: Vec<WindowReport>,
+    pub metrics: MissionMetrics,
+    pub wall_time_ms: f64,
+}
+
+impl MissionResult {
+    pub fn reached_goal(&self) -> bool {
+        self.status == MissionStatus::ReachedGoal
+    }
+}
+
+impl Mission {
+    pub fn validate(&self) -> Result<(), PlanError> {
+        self.config.validate()?;
+        require_finite_point("start", &self.start)?;
+        require_finite_point("goal", &self.goal)?;
+        if let Some(v) = self.start_velocity {
+            require_finite_point("start_velocity", &v)?;
+            if v.norm() < 1e-9 {
+                return Err(invalid("start_velocity", "must be non-zero; omit it to leave the heading free"));
+            }
+        }
+        self.field.validate()?;
+        if let Some(id) = self.field.covering(self.start, 0.0) {
+            return Err(invalid("start", format!("lies inside {}", id.field())));
+        }
+        for (o, id) in self.field.obstacles.iter().zip(&self.field.ids) {
+            if o.is_static() && (o.center - self.goal).norm() <= o.radius + self.config.safety_margin {
+                return Err(invalid("goal", format!("lies inside {}", id.field())));
+            }
+        }
+        Ok(())
+    }
+
+    fn step_budget(&self) -> usize {
+        self.max_steps.unwrap_or_else(|| {
+            let d = (self.goal - self.start).norm();
+            (4.0 * d / self.config.limits.min_length).ceil() as usize + 40
+        })
+    }
+
+    /// Exact metrics of a flown chain against every obstacle of the mission.
+    pub fn metrics(&self, segments: &[Segment]) -> MissionMetrics {
+        let curves: Vec<QuadBezier> = segments.iter().map(|s| s.curve).collect();
+        let inflated: Vec<_> = self
+            .field
+            .obstacles
+            .iter()
+            .map(|o| crate::Obstacle {
+                radius: o.radius + self.config.safety_margin,
+                ..*o
+            })
+            .collect();
+        let verdict = check_chain(
+            &curves,
+            0.0,
+            &self.config.limits,
+            &inflated,
+            true,
+            &Tolerance::default(),
+        );
+        let dt = self.config.limits.segment_time;
+        MissionMetrics {
+            length: curves.iter().map(|c| c.arc_length()).sum(),
+            time: segments.len() as f64 * dt,
+            energy: curves
+                .iter()
+                .map(|c| segment_energy(&self.config.aircraft, c, dt))
+                .sum(),
+            min_clearance: verdict.min_clearance + self.config.safety_margin,
+            segments: segments.len(),
+        }
+    }
+}
+
+fn report(index: usize, time: f64, outcome: WindowOutcome, plan: Option<&WindowPlan>, reason: Option<String>, wall: f64) -> WindowReport {
+    WindowReport {
+        index,
+        time,
+        outcome,
+        stats: plan.map(|p| p.stats).unwrap_or_default(),
+        starts_tried: plan.map(|p| p.starts.len()).unwrap_or(0),
+        starts_feasible: plan.map(|p| p.starts.iter().filter(|s| s.feasible).count()).unwrap_or(0),
+        winning_start: plan.map(|p| p.winning_start),
+        obstacles_in_view: plan.map(|p| p.obstacles_in_view).unwrap_or(0),
+        wall_time_ms: wall,
+        reason,
+    }
+}
+
+/// Flies the receding horizon from start to goal: each window sees only the
+/// obstacles in its field of view, the first segment is committed, and the
+/// loop ends at the goal or with a status that says why not.
+pub fn plan_mission(mission: &Mission, deadline: Option<Instant>) -> Result<MissionResult, PlanError> {
+    let began = Instant::now();
+    mission.validate()?;
+    let config = &mission.config;
+    let dt = config.limits.segment_time;
+    let mut state = State {
+        position: mission.start,
+        velocity: mission.start_velocity,
+        time: 0.0,
+    };
+    let mut flown: Vec<Segment> = Vec::new();
+    let mut windows = Vec::new();
+    let mut previous: Option<Vec<Segment>> = None;
+    let mut best_distance = f64::INFINITY;
+    let mut since_progress = 0;
+    let stall_limit = 12 + 4 * config.segments_per_window;
+    let mut status = MissionStatus::StepBudgetExhausted;
+    let mut reason = None;
+    for index in 0..mission.step_budget() {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            status = MissionStatus::Deadline;
+            reason = Some("the time budget ran out before the goal was reached".into());
+            break;
+        }
+        let t_window = Instant::now();
+        let req = WindowRequest {
+            state,
+            goal: mission.goal,
+            field: &mission.field,
+            config,
+            previous: previous.as_deref(),
+            deadline,
+        };
+        let (segment, arrived) = match plan_window(&req) {
+            Ok(plan) => {
+                let seg = plan.segments[0];
+                let arrived = plan.reaches_goal && plan.segments.len() == 1;
+                windows.push(report(index, state.time, WindowOutcome::Planned, Some(&plan), None, plan.wall_time_ms));
+                previous = Some(plan.segments);
+                (seg, arrived)
+            }
+            Err(PlanError::InvalidInput { field, reason }) if index == 0 => {
+                return Err(PlanError::InvalidInput { field, reason });
+            }
+            Err(err) => {
+                // Fly on along the last safe plan while it lasts and stays
+                // clear of everything in view now.
+                let fallback = previous.as_ref().filter(|p| p.len() >= 2).and_then(|p| {
+                    let view = mission.field.in_view(state.position, state.time, dt, config.field_of_view(), config.safety_margin);
+                    let verdict = check_chain(&[p[1].curve], state.time, &config.limits, &view.obstacles, false, &Tolerance::default());
+                    verdict.is_feasible().then(|| p[1..].to_vec())
+                });
+                let wall = t_window.elapsed().as_secs_f64() * 1e3;
+                match fallback {
+                    Some(rest) => {
+                        windows.push(report(index, state.time, WindowOutcome::FlewPreviousPlan, None, Some(err.to_string()), wall));
+                        let seg = rest[0];
+                        let arrived = rest.len() == 1 && (seg.curve.p[2] - mission.goal).norm() < 1e-9;
+                        previous = Some(rest);
+                        (seg, arrived)
+                    }
+                    None => {
+                        windows.push(report(index, state.time, WindowOutcome::Failed, None, Some(err.to_string()), wall));
+                        status = if matches!(err, PlanError::Solver { .. }) && deadline.is_some_and(|d| Instant::now() >= d) {
+                            MissionStatus::Deadline
+                        } else {
+                            MissionStatus::NoFeasiblePlan
+                        };
+                        reason = Some(format!("window {index} at t = {:.1} s: {err}", state.time));
+                        break;
+                    }
+                }
+            }
+        };
+        flown.push(segment);
+        state = State {
+            position: segment.curve.p[2],
+            velocity: Some(segment.end_velocity()),
+            time: segment.end_time(),
+        };
+        if arrived {
+            status = MissionStatus::ReachedGoal;
+            break;
+        }
+        let d = (mission.goal - state.position).norm();
+        if d < best_distance - 1e-6 {
+            best_distance = d;
+            since_progress = 0;
+        } else {
+            since_progress += 1;
+            if since_progress >= stall_limit {
+                status = MissionStatus::Stuck;
+                reason = Some(format!("no progress toward the goal in {stall_limit} windows; closest approach {best_distance:.2} m"));
+                break;
+            }
+        }
+    }
+    if status == MissionStatus::StepBudgetExhausted {
+        reason = Some(format!("the goal was not reached within {} windows", mission.step_budget()));
+    }
+    let metrics = mission.metrics(&flown);
+    Ok(MissionResult {
+        status,
+        reason,
+        segments: flown,
+        windows,
+        metrics,
+        wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// The guess for a chain of `n` segments along an existing path: its
+/// positions at n equal steps of its own parameter.
+fn resample(curves: &[QuadBezier], n: usize) -> Vec<Vec2> {
+    let total = curves.len() as f64;
+    (1..=n)
+        .map(|j| {
+            let s = total * j as f64 / n as f64;
+            let i = (s.floor() as usize).min(curves.len() - 1);
+            curves[i].point(s - i as f64)
+        })
+        .collect()
+}
+
+/// Optimises the whole mission at once with every obstacle known (the
+/// paper's sec. III.D comparison). It starts from the receding-horizon
+/// mission and tries its segment count and one fewer; the best exact
+/// objective among feasible results wins.
+pub fn plan_full_knowledge(mission: &Mission, deadline: Option<Instant>) -> Result<MissionResult, PlanError> {
+    let began = Instant::now();
+    let receding = plan_mission(mission, deadline)?;
+    if !receding.reached_goal() {
+        return Ok(MissionResult {
+            reason: Some(format!(
+                "full knowledge starts from the receding-horizon mission, which did not arrive: {}",
+                receding.reason.clone().unwrap_or_default()
+            )),
+            wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+            ..receding
+        });
+    }
+    let config = &mission.config;
+    let dt = config.limits.segment_time;
+    let inflated: Vec<_> = mission
+        .field
+        .obstacles
+        .iter()
+        .map(|o| crate::Obstacle {
+            radius: o.radius + config.safety_margin,
+            ..*o
+        })
+        .collect();
+    let rh_curves: Vec<QuadBezier> = receding.segments.iter().map(|s| s.curve).collect();
+    let short_last = rh_curves.last().is_some_and(|c| c.arc_length() < config.limits.min_length);
+    let n = rh_curves.len();
+    let settings = ScpSettings {
+        max_iterations: 200,
+        ..config.scp
+    };
+    let mut best: Option<(f64, Vec<QuadBezier>, ScpStats)> = None;
+    let counts: Vec<usize> = if config.objective == Objective::Time {
+        vec![n, n.saturating_sub(1), n.saturating_sub(2)]
+    } else {
+        vec![n, n.saturating_sub(1), n + 1]
+    };
+    for count in counts.into_iter().filter(|&c| c >= 1) {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            break;
+        }
+        let problem = WindowProblem {
+            start: mission.start,
+            start_tangent: mission.start_velocity.map(|v| v * (0.5 * dt)),
+            start_time: 0.0,
+            segments: count,
+            goal: mission.goal,
+            terminal: true,
+            short_last,
+            obstacles: &inflated,
+            limits: config.limits,
+            cost: config.cost(),
+            settings,
+        };
+        let z0 = if count == n {
+            problem.decision_vector(&rh_curves)
+        } else {
+            let pts = resample(&rh_curves, count);
+            let mut z = Vec::new();
+            if problem.start_tangent.is_none() {
+                let p1 = rh_curves[0].p[0] + (pts[0] - rh_curves[0].p[0]) * 0.5;
+                z.extend([p1.x, p1.y]);
+            }
+            for p in &pts[..count - 1] {
+                z.extend([p.x, p.y]);
+            }
+            z
+        };
+        let outcome = Solver::new(&problem).run(z0, deadline);
+        if outcome.verdict.is_feasible() && best.as_ref().is_none_or(|b| outcome.objective < b.0) {
+            best = Some((outcome.objective, outcome.curves, outcome.stats));
+        }
+    }
+    let (curves, stats) = match best {
+        Some((_, c, s)) => (c, s),
+        // The receding-horizon mission is itself a feasible full plan.
+        None => (rh_curves, ScpStats::default()),
+    };
+    let segments: Vec<Segment> = curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Segment {
+            curve: *c,
+            start_time: i as f64 * dt,
+            duration: dt,
+        })
+        .collect();
+    let wall = began.elapsed().as_secs_f64() * 1e3;
+    Ok(MissionResult {
+        status: MissionStatus::ReachedGoal,
+        reason: None,
+        metrics: mission.metrics(&segments),
+        windows: vec![WindowReport {
+            index: 0,
+            time: 0.0,
+            outcome: WindowOutcome::Planned,
+            stats,
+            starts_tried: 1,
+            starts_feasible: 1,
+            winning_start: Some(StartKind::Previous),
+            obstacles_in_view: inflated.len(),
+            wall_time_ms: wall,
+            reason: None,
+        }],
+        segments,
+        wall_time_ms: wall,
+    })
+}

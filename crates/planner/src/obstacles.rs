@@ -1,0 +1,224 @@
+//! Circular obstacles, static or moving at a known constant velocity, and the
+//! field of view that decides which of them a window considers.
+
+use crate::bezier::{QuadBezier, Vec2};
+use crate::error::{invalid, require_finite, require_finite_point};
+use crate::PlanError;
+use serde::{Deserialize, Serialize};
+
+/// A circle whose centre moves as `center + velocity · t` in mission time t
+/// (seconds). A static obstacle has zero velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    /// Centre at mission time 0, m.
+    pub center: Vec2,
+    /// Radius including any uncertainty bound, m.
+    pub radius: f64,
+    /// Constant velocity, m/s.
+    pub velocity: Vec2,
+}
+
+/// Which list an obstacle came from and where in it, for error messages and
+/// per-obstacle reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObstacleId {
+    pub kind: ObstacleKind,
+    pub index: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleKind {
+    Static,
+    Dynamic,
+}
+
+impl ObstacleId {
+    pub fn field(&self) -> String {
+        match self.kind {
+            ObstacleKind::Static => format!("static_obstacles[{}]", self.index),
+            ObstacleKind::Dynamic => format!("dynamic_obstacles[{}]", self.index),
+        }
+    }
+}
+
+impl Obstacle {
+    pub fn fixed(center: Vec2, radius: f64) -> Self {
+        Obstacle {
+            center,
+            radius,
+            velocity: Vec2::zeros(),
+        }
+    }
+
+    pub fn moving(center: Vec2, radius: f64, velocity: Vec2) -> Self {
+        Obstacle {
+            center,
+            radius,
+            velocity,
+        }
+    }
+
+    pub fn is_static(&self) -> bool {
+        self.velocity == Vec2::zeros()
+    }
+
+    pub fn position(&self, time: f64) -> Vec2 {
+        self.center + self.velocity * time
+    }
+
+    /// The segment as seen from the obstacle's centre: R(t) = B(t) − c(t0 + tΔt).
+    ///
+    /// Why this is again a quadratic Bézier: c is affine in t, and an affine
+    /// function written in the degree-2 Bernstein basis has control points
+    /// c(0), c(½), c(1) (degree elevation: (1-t)c(0) + t c(1) =
+    /// (1-t)² c(0) + 2(1-t)t (c(0)+c(1))/2 + t² c(1), and (c(0)+c(1))/2 = c(½)
+    /// because c is affine). Subtracting term by term, R has control points
+    /// P_k − c(k/2). Every property used for static circles (the convex hull,
+    /// de Casteljau subdivision, the exact closest approach) therefore holds in
+    /// the obstacle's moving frame: |R(t)| ≥ radius for all t means no contact.
+    pub fn relative_curve(&self, segment: &QuadBezier, start_time: f64, duration: f64) -> QuadBezier {
+        let c = |s: f64| self.position(start_time + s * duration);
+        QuadBezier::new(
+            segment.p[0] - c(0.0),
+            segment.p[1] - c(0.5),
+            segment.p[2] - c(1.0),
+        )
+    }
+
+    /// Exact minimum distance between the segment and the circle's boundary
+    /// over the segment's time span (negative inside).
+    pub fn clearance(&self, segment: &QuadBezier, start_time: f64, duration: f64) -> f64 {
+        self.relative_curve(segment, start_time, duration)
+            .closest_to_origin()
+            .0
+            - self.radius
+    }
+
+    pub(crate) fn validate(&self, id: ObstacleId) -> Result<(), PlanError> {
+        let f = id.field();
+        require_finite_point(&format!("{f}.center"), &self.center)?;
+        require_finite_point(&format!("{f}.velocity"), &self.velocity)?;
+        require_finite(&format!("{f}.radius"), self.radius)?;
+        if self.radius <= 0.0 {
+            return Err(invalid(format!("{f}.radius"), format!("must be > 0, got {}", self.radius)));
+        }
+        Ok(())
+    }
+}
+
+/// Every obstacle a plan must respect, static ones first.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ObstacleField {
+    pub obstacles: Vec<Obstacle>,
+    pub ids: Vec<ObstacleId>,
+}
+
+impl ObstacleField {
+    pub fn new(static_obstacles: &[Obstacle], dynamic_obstacles: &[Obstacle]) -> Self {
+        let mut field = ObstacleField::default();
+        for (i, o) in static_obstacles.iter().enumerate() {
+            field.obstacles.push(Obstacle::fixed(o.center, o.radius));
+            field.ids.push(ObstacleId {
+                kind: ObstacleKind::Static,
+                index: i,
+            });
+        }
+        for (i, o) in dynamic_obstacles.iter().enumerate() {
+            field.obstacles.push(*o);
+            field.ids.push(ObstacleId {
+                kind: ObstacleKind::Dynamic,
+                index: i,
+            });
+        }
+        field
+    }
+
+    pub fn len(&self) -> usize {
+        self.obstacles.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.obstacles.is_empty()
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), PlanError> {
+        for (o, id) in self.obstacles.iter().zip(&self.ids) {
+            o.validate(*id)?;
+        }
+        Ok(())
+    }
+
+    /// The obstacles a window starting at `position` and `time` can see: those
+    /// whose boundary comes within `range` of the position at some moment of
+    /// the window's `horizon` seconds (for a static one, at its only place).
+    /// Each is inflated by `margin`.
+    pub fn in_view(&self, position: Vec2, time: f64, horizon: f64, range: f64, margin: f64) -> ObstacleField {
+        let mut view = ObstacleField::default();
+        for (o, id) in self.obstacles.iter().zip(&self.ids) {
+            let rel = o.position(time) - position;
+            // Closest approach of the centre to `position` over [0, horizon].
+            let vv = o.velocity.norm_squared();
+            let s = if vv > 0.0 {
+                (-rel.dot(&o.velocity) / vv).clamp(0.0, horizon)
+            } else {
+                0.0
+            };
+            let d = (rel + o.velocity * s).norm() - o.radius;
+            if d <= range {
+                let mut inflated = *o;
+                inflated.radius += margin;
+                view.obstacles.push(inflated);
+                view.ids.push(*id);
+            }
+        }
+        view
+    }
+
+    /// The first obstacle that covers `point` at `time`, if any.
+    pub fn covering(&self, point: Vec2, time: f64) -> Option<ObstacleId> {
+        self.obstacles
+            .iter()
+            .zip(&self.ids)
+            .find(|(o, _)| (o.position(time) - point).norm() <= o.radius)
+            .map(|(_, id)| *id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The relative curve's exact clearance equals a brute-force search
+        /// over the true time-varying distance, so a moving obstacle is handled
+        /// exactly as the comment on `relative_curve` claims.
+        #[test]
+        fn moving_frame_clearance_matches_brute_force(
+            px in proptest::collection::vec(-20.0..20.0f64, 6),
+            cx in -20.0..20.0f64, cy in -20.0..20.0f64,
+            vx in -8.0..8.0f64, vy in -8.0..8.0f64, t0 in 0.0..10.0f64, dt in 0.5..2.0f64,
+        ) {
+            let seg = QuadBezier::new(
+                Vec2::new(px[0], px[1]), Vec2::new(px[2], px[3]), Vec2::new(px[4], px[5]));
+            let o = Obstacle::moving(Vec2::new(cx, cy), 3.0, Vec2::new(vx, vy));
+            let exact = o.clearance(&seg, t0, dt);
+            let mut brute = f64::INFINITY;
+            for i in 0..=4000 {
+                let s = i as f64 / 4000.0;
+                brute = brute.min((seg.point(s) - o.position(t0 + s * dt)).norm() - 3.0);
+            }
+            prop_assert!(exact <= brute + 1e-12);
+            prop_assert!(brute - exact < 1e-3);
+        }
+    }
+
+    #[test]
+    fn field_of_view_sees_a_moving_obstacle_that_will_approach() {
+        let far = Obstacle::moving(Vec2::new(80.0, 0.0), 5.0, Vec2::new(-20.0, 0.0));
+        let field = ObstacleField::new(&[], &[far]);
+        assert_eq!(field.in_view(Vec2::zeros(), 0.0, 0.1, 45.0, 0.0).len(), 0);
+        assert_eq!(field.in_view(Vec2::zeros(), 0.0, 3.0, 45.0, 0.0).len(), 1);
+    }
+}

@@ -1,0 +1,193 @@
+//! The scenario document shared by Rust, Python, HTTP, CLI files and the
+//! benchmarks, and the paper's scenario generators.
+
+use crate::aircraft::Aircraft;
+use crate::bezier::Vec2;
+use crate::horizon::{PlannerConfig, StartPolicy};
+use crate::limits::Limits;
+use crate::mission::Mission;
+use crate::objectives::Objective;
+use crate::obstacles::{Obstacle, ObstacleField};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaticObstacleDoc {
+    pub center: [f64; 2],
+    pub radius: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicObstacleDoc {
+    /// Centre at mission time 0.
+    pub center: [f64; 2],
+    pub radius: f64,
+    pub velocity: [f64; 2],
+}
+
+/// The scenario document. Omitted fields take the paper's defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    pub name: Option<String>,
+    pub start: [f64; 2],
+    pub goal: [f64; 2],
+    pub start_velocity: Option<[f64; 2]>,
+    pub static_obstacles: Vec<StaticObstacleDoc>,
+    pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
+    pub limits: Limits,
+    pub segments_per_window: usize,
+    pub objective: Objective,
+    pub aircraft: Aircraft,
+    pub field_of_view: Option<f64>,
+    pub safety_margin: f64,
+    pub start_policy: StartPolicy,
+    pub max_steps: Option<usize>,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        let config = PlannerConfig::default();
+        Scenario {
+            name: None,
+            start: [0.0, 0.0],
+            goal: [100.0, 100.0],
+            start_velocity: None,
+            static_obstacles: Vec::new(),
+            dynamic_obstacles: Vec::new(),
+            limits: config.limits,
+            segments_per_window: config.segments_per_window,
+            objective: config.objective,
+            aircraft: config.aircraft,
+            field_of_view: config.field_of_view,
+            safety_margin: config.safety_margin,
+            start_policy: config.start_policy,
+            max_steps: None,
+        }
+    }
+}
+
+fn v(p: [f64; 2]) -> Vec2 {
+    Vec2::new(p[0], p[1])
+}
+
+impl Scenario {
+    pub fn field(&self) -> ObstacleField {
+        let statics: Vec<Obstacle> = self
+            .static_obstacles
+            .iter()
+            .map(|o| Obstacle::fixed(v(o.center), o.radius))
+            .collect();
+        let dynamics: Vec<Obstacle> = self
+            .dynamic_obstacles
+            .iter()
+            .map(|o| Obstacle::moving(v(o.center), o.radius, v(o.velocity)))
+            .collect();
+        ObstacleField::new(&statics, &dynamics)
+    }
+
+    pub fn config(&self) -> PlannerConfig {
+        PlannerConfig {
+            limits: self.limits,
+            aircraft: self.aircraft,
+            objective: self.objective,
+            segments_per_window: self.segments_per_window,
+            field_of_view: self.field_of_view,
+            safety_margin: self.safety_margin,
+            start_policy: self.start_policy,
+            ..PlannerConfig::default()
+        }
+    }
+
+    pub fn mission(&self) -> Mission {
+        Mission {
+            start: v(self.start),
+            goal: v(self.goal),
+            start_velocity: self.start_velocity.map(v),
+            field: self.field(),
+            config: self.config(),
+            max_steps: self.max_steps,
+        }
+    }
+
+    /// A field like the paper's (sec. II.A): 40–60 circles of radius 4–7 with
+    /// centres uniform in [5, 95]², start (0, 0), goal (100, 100); circles
+    /// that would cover the start or the goal (with 1 m to spare) are drawn
+    /// again.
+    pub fn paper_random(seed: u64) -> Scenario {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = rng.random_range(40..=60);
+        let start = [0.0, 0.0];
+        let goal = [100.0, 100.0];
+        let mut obstacles = Vec::with_capacity(n);
+        while obstacles.len() < n {
+            let c = [rng.random_range(5.0..95.0), rng.random_range(5.0..95.0)];
+            let r: f64 = rng.random_range(4.0..7.0);
+            let clear = |p: [f64; 2]| ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt() > r + 1.0;
+            if clear(start) && clear(goal) {
+                obstacles.push(StaticObstacleDoc { center: c, radius: r });
+            }
+        }
+        Scenario {
+            name: Some(format!("paper-random-{seed}")),
+            start,
+            goal,
+            static_obstacles: obstacles,
+            ..Scenario::default()
+        }
+    }
+
+    /// The paper's Figure 9: three r = 7 circles at (75,25), (95,25), (75,5)
+    /// moving at (−6.25, −6.25) m/s as printed, or at (−6.25, +6.25) as in
+    /// the authors' code (`code_velocities`), which sweeps them across the
+    /// path. The one static obstacle the paper mentions stands off the path.
+    pub fn figure_9(code_velocities: bool) -> Scenario {
+        let vel = if code_velocities { [-6.25, 6.25] } else { [-6.25, -6.25] };
+        let dynamic_obstacles = [[75.0, 25.0], [95.0, 25.0], [75.0, 5.0]]
+            .into_iter()
+            .map(|c| DynamicObstacleDoc {
+                center: c,
+                radius: 7.0,
+                velocity: vel,
+            })
+            .collect();
+        Scenario {
+            name: Some(format!("figure-9-{}", if code_velocities { "code" } else { "paper" })),
+            static_obstacles: vec![StaticObstacleDoc {
+                center: [10.0, 90.0],
+                radius: 4.0,
+            }],
+            dynamic_obstacles,
+            ..Scenario::default()
+        }
+    }
+
+    /// The paper's Figure 10 / Table 1: r = 10 circles at (75,25) and (25,75)
+    /// moving at (−4, 4) and (4, −4) m/s as printed, or ±5 as in the code.
+    pub fn figure_10(code_velocities: bool) -> Scenario {
+        let s = if code_velocities { 5.0 } else { 4.0 };
+        Scenario {
+            name: Some(format!("figure-10-{}", if code_velocities { "code" } else { "paper" })),
+            static_obstacles: vec![StaticObstacleDoc {
+                center: [10.0, 90.0],
+                radius: 4.0,
+            }],
+            dynamic_obstacles: vec![
+                DynamicObstacleDoc {
+                    center: [75.0, 25.0],
+                    radius: 10.0,
+                    velocity: [-s, s],
+                },
+                DynamicObstacleDoc {
+                    center: [25.0, 75.0],
+                    radius: 10.0,
+                    velocity: [s, -s],
+                },
+            ],
+            ..Scenario::default()
+        }
+    }
+}

@@ -1,0 +1,962 @@
+//! Sequential convex programming for one window: convexify around the current
+//! iterate, solve the convex subproblem with Clarabel inside a trust region,
+//! and accept or reject the step by comparing the true merit's decrease with
+//! the one the model predicted.
+//!
+//! The decision variables are the points the chain leaves free: the end point
+//! P2 of each segment (and P1 of the first one when the start velocity is
+//! free). Every control point is an affine function of them with the same
+//! coefficient on x and y, because C1 continuity (P1_{i+1} = 2 P2_i − P1_i)
+//! and P0_{i+1} = P2_i are linear and act on both coordinates alike.
+
+use crate::bezier::{cross, sub_curve_weights, QuadBezier, Vec2};
+use crate::check::{check_chain, Tolerance, Verdict};
+use crate::limits::Limits;
+use crate::objectives::{energy_density_derivatives, CostContext, Objective};
+use crate::obstacles::Obstacle;
+use crate::quadrature::{self, Rule};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use std::time::Instant;
+
+/// Tuning of the SCP loop. The margins keep a linearised optimum inside the
+/// exact limits, so the exact check passes without slack.
+#[derive(Debug, Clone, Copy)]
+pub struct ScpSettings {
+    /// de Casteljau sub-curves per segment whose hulls must clear obstacles.
+    pub subcurves: usize,
+    /// Gauss–Legendre nodes of the arc-length and energy models.
+    pub quadrature_nodes: usize,
+    pub max_iterations: usize,
+    pub initial_trust_radius: f64,
+    pub max_trust_radius: f64,
+    pub min_trust_radius: f64,
+    /// Exact-penalty weight on constraint violation (objective units per
+    /// metre of violation, or per unit of relative curvature excess).
+    pub penalty: f64,
+    /// Obstacle pairs whose hull is farther than min(1.5Δ + 1, cap) from the
+    /// circle stay out of the subproblem and are judged exactly instead.
+    pub screen_cap: f64,
+    pub radius_margin: f64,
+    pub length_margin: f64,
+    pub turn_margin_relative: f64,
+    /// Stop when the model predicts less decrease than this (scaled units).
+    pub tolerance: f64,
+}
+
+impl Default for ScpSettings {
+    fn default() -> Self {
+        ScpSettings {
+            subcurves: 4,
+            quadrature_nodes: 5,
+            max_iterations: 30,
+            initial_trust_radius: 3.0,
+            max_trust_radius: 5.0,
+            min_trust_radius: 1e-4,
+            penalty: 100.0,
+            screen_cap: 8.0,
+            radius_margin: 1e-5,
+            length_margin: 1e-6,
+            turn_margin_relative: 2e-5,
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// One convex-programming problem: a chain of `segments` from a fixed start.
+#[derive(Debug, Clone)]
+pub struct WindowProblem<'a> {
+    pub start: Vec2,
+    /// P1 − P0 of the first segment (= v Δt / 2); `None` leaves it free.
+    pub start_tangent: Option<Vec2>,
+    pub start_time: f64,
+    pub segments: usize,
+    pub goal: Vec2,
+    /// The chain must end exactly at the goal.
+    pub terminal: bool,
+    /// The last segment may be shorter than ℓ_min (arrival fallback).
+    pub short_last: bool,
+    pub obstacles: &'a [Obstacle],
+    pub limits: Limits,
+    pub cost: CostContext,
+    pub settings: ScpSettings,
+}
+
+/// Counters that the window and mission reports aggregate.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ScpStats {
+    pub iterations: usize,
+    pub solves: usize,
+    pub rejected_steps: usize,
+    pub solver_failures: usize,
+    pub max_rows: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct ScpOutcome {
+    pub z: Vec<f64>,
+    pub curves: Vec<QuadBezier>,
+    pub objective: f64,
+    pub verdict: Verdict,
+    pub stats: ScpStats,
+}
+
+/// Control point = Σ_k alpha[k] · v_k + offset, where v_k is the k-th free
+/// point of the decision vector.
+#[derive(Debug, Clone)]
+struct AffinePoint {
+    alpha: Vec<f64>,
+    offset: Vec2,
+}
+
+impl AffinePoint {
+    fn constant(nv: usize, p: Vec2) -> Self {
+        AffinePoint {
+            alpha: vec![0.0; nv],
+            offset: p,
+        }
+    }
+
+    fn variable(nv: usize, k: usize) -> Self {
+        let mut alpha = vec![0.0; nv];
+        alpha[k] = 1.0;
+        AffinePoint {
+            alpha,
+            offset: Vec2::zeros(),
+        }
+    }
+
+    fn combine(terms: &[(f64, &AffinePoint)]) -> Self {
+        let nv = terms[0].1.alpha.len();
+        let mut out = AffinePoint::constant(nv, Vec2::zeros());
+        for (w, p) in terms {
+            for (o, a) in out.alpha.iter_mut().zip(&p.alpha) {
+                *o += w * a;
+            }
+            out.offset += p.offset * *w;
+        }
+        out
+    }
+}
+
+/// The linear map from decision vector to every segment's control points.
+#[derive(Debug, Clone)]
+struct Chain {
+    points: Vec<[AffinePoint; 3]>,
+    nv: usize,
+}
+
+impl<'a> WindowProblem<'a> {
+    fn free_start_tangent(&self) -> bool {
+        self.start_tangent.is_none()
+    }
+
+    /// Number of free points (each contributes x and y to z).
+    pub fn free_points(&self) -> usize {
+        self.free_start_tangent() as usize + self.segments - self.terminal as usize
+    }
+
+    fn chain(&self) -> Chain {
+        let nv = self.free_points();
+        let mut next = 0;
+        let mut points = Vec::with_capacity(self.segments);
+        let mut p0 = AffinePoint::constant(nv, self.start);
+        let mut p1 = match self.start_tangent {
+            Some(t) => AffinePoint::constant(nv, self.start + t),
+            None => {
+                next += 1;
+                AffinePoint::variable(nv, 0)
+            }
+        };
+        for i in 0..self.segments {
+            let p2 = if self.terminal && i + 1 == self.segments {
+                AffinePoint::constant(nv, self.goal)
+            } else {
+                next += 1;
+                AffinePoint::variable(nv, next - 1)
+            };
+            let np1 = AffinePoint::combine(&[(2.0, &p2), (-1.0, &p1)]);
+            points.push([p0, p1, p2.clone()]);
+            p0 = p2;
+            p1 = np1;
+        }
+        Chain { points, nv }
+    }
+
+    /// The curves of the chain at decision vector z.
+    pub fn curves(&self, z: &[f64]) -> Vec<QuadBezier> {
+        let mut k = 0;
+        let take = |k: &mut usize| {
+            let p = Vec2::new(z[2 * *k], z[2 * *k + 1]);
+            *k += 1;
+            p
+        };
+        let mut p0 = self.start;
+        let mut p1 = match self.start_tangent {
+            Some(t) => self.start + t,
+            None => take(&mut k),
+        };
+        let mut out = Vec::with_capacity(self.segments);
+        for i in 0..self.segments {
+            let p2 = if self.terminal && i + 1 == self.segments {
+                self.goal
+            } else {
+                take(&mut k)
+            };
+            out.push(QuadBezier::new(p0, p1, p2));
+            p1 = p2 * 2.0 - p1;
+            p0 = p2;
+        }
+        out
+    }
+
+    /// The decision vector that reproduces `curves` (their free points).
+    pub fn decision_vector(&self, curves: &[QuadBezier]) -> Vec<f64> {
+        let mut z = Vec::with_capacity(2 * self.free_points());
+        if self.free_start_tangent() {
+            z.extend([curves[0].p[1].x, curves[0].p[1].y]);
+        }
+        for (i, c) in curves.iter().enumerate().take(self.segments) {
+            if !(self.terminal && i + 1 == self.segments) {
+                z.extend([c.p[2].x, c.p[2].y]);
+            }
+        }
+        z
+    }
+
+    fn objective_scale(&self) -> f64 {
+        match self.cost.objective {
+            Objective::Length => self.limits.max_length,
+            Objective::Time => self.limits.segment_time,
+            Objective::Energy => self.limits.max_length * self.cost.optimal_energy_per_metre,
+        }
+    }
+
+    /// Weight of the tie-breaking length term of the time objective, whose
+    /// planned part m·Δt is constant.
+    fn time_length_weight(&self) -> f64 {
+        1e-3 / self.limits.max_speed()
+    }
+
+    /// The exact objective, in objective units, as the mission reports it.
+    pub fn exact_objective(&self, curves: &[QuadBezier]) -> f64 {
+        self.cost.evaluate(curves, self.goal)
+    }
+
+    pub fn verify(&self, curves: &[QuadBezier]) -> Verdict {
+        check_chain(
+            curves,
+            self.start_time,
+            &self.limits,
+            self.obstacles,
+            self.short_last,
+            &Tolerance::default(),
+        )
+    }
+}
+
+/// Closest point of the triangle (a, b, c) to the origin; zero if inside.
+fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
+    let area = cross(&(p[1] - p[0]), &(p[2] - p[0]));
+    if area.abs() > 1e-12 {
+        let s = area.signum();
+        let inside = (0..3).all(|i| s * cross(&(p[(i + 1) % 3] - p[i]), &(-p[i])) >= 0.0);
+        if inside {
+            return Vec2::zeros();
+        }
+    }
+    let mut best = p[0];
+    for i in 0..3 {
+        let (a, b) = (p[i], p[(i + 1) % 3]);
+        let d = b - a;
+        let dd = d.norm_squared();
+        let t = if dd > 0.0 { (-a.dot(&d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+        let q = a + d * t;
+        if q.norm_squared() < best.norm_squared() {
+            best = q;
+        }
+    }
+    best
+}
+
+/// A half-plane keeping one sub-curve's relative hull outside one circle:
+/// normal · (Q_l(z) − C_l) ≥ radius for l = 0, 1, 2.
+#[derive(Debug, Clone)]
+struct HullRows {
+    segment: usize,
+    weights: [[f64; 3]; 3],
+    offsets: [Vec2; 3],
+    normal: Vec2,
+    radius: f64,
+}
+
+impl HullRows {
+    fn violation(&self, curves: &[QuadBezier]) -> f64 {
+        let c = &curves[self.segment];
+        let mut worst = 0.0f64;
+        for l in 0..3 {
+            let w = self.weights[l];
+            let q = c.p[0] * w[0] + c.p[1] * w[1] + c.p[2] * w[2] - self.offsets[l];
+            worst = worst.max(self.radius - self.normal.dot(&q));
+        }
+        worst
+    }
+}
+
+/// A sub-curve/obstacle pair left out of the subproblem, judged exactly.
+#[derive(Debug, Clone, Copy)]
+struct ScreenedOut {
+    segment: usize,
+    u0: f64,
+    u1: f64,
+    obstacle: usize,
+}
+
+/// Everything the subproblem and the model merit share at one iterate.
+struct Linearization {
+    z_bar: Vec<f64>,
+    hulls: Vec<HullRows>,
+    screened_out: Vec<ScreenedOut>,
+    /// Exact length minus the model's quadrature, per segment.
+    length_correction: Vec<f64>,
+    /// (ℓ(z̄), ∇ℓ over z) per segment.
+    length_tangent: Vec<(f64, Vec<f64>)>,
+    /// (r·κ_max(z̄) − 1, gradient over z) per segment, when worth a row.
+    curvature: Vec<Option<(f64, Vec<f64>)>>,
+    /// (min_t |B'|(z̄), gradient) per segment, for the instantaneous floor.
+    slowest: Vec<Option<(f64, Vec<f64>)>>,
+    /// Energy model per segment and node: (ū, s̄, h, h', H).
+    energy: Vec<Vec<(Vec2, f64, f64, f64, f64)>>,
+}
+
+/// Sparse rows for Clarabel's `A x + s = b, s ∈ K`.
+#[derive(Default)]
+struct Rows {
+    i: Vec<usize>,
+    j: Vec<usize>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    n: usize,
+}
+
+impl Rows {
+    /// Σ coeffs·x ≤ rhs.
+    fn leq(&mut self, coeffs: impl IntoIterator<Item = (usize, f64)>, rhs: f64) {
+        for (j, v) in coeffs {
+            if v != 0.0 {
+                self.i.push(self.n);
+                self.j.push(j);
+                self.v.push(v);
+            }
+        }
+        self.b.push(rhs);
+        self.n += 1;
+        match self.cones.last_mut() {
+            Some(SupportedConeT::NonnegativeConeT(k)) => *k += 1,
+            _ => self.cones.push(SupportedConeT::NonnegativeConeT(1)),
+        }
+    }
+
+    /// (b_0 − a_0·x, …, b_k − a_k·x) in the second-order cone.
+    fn soc(&mut self, rows: Vec<(Vec<(usize, f64)>, f64)>) {
+        let dim = rows.len();
+        for (coeffs, rhs) in rows {
+            for (j, v) in coeffs {
+                if v != 0.0 {
+                    self.i.push(self.n);
+                    self.j.push(j);
+                    self.v.push(v);
+                }
+            }
+            self.b.push(rhs);
+            self.n += 1;
+        }
+        self.cones.push(SupportedConeT::SecondOrderConeT(dim));
+    }
+}
+
+/// dB/dt at t as weights on (P0, P1, P2).
+fn derivative_weights(t: f64) -> [f64; 3] {
+    [-2.0 * (1.0 - t), 2.0 * (1.0 - 2.0 * t), 2.0 * t]
+}
+
+fn length_gradient(c: &QuadBezier) -> (f64, [Vec2; 3]) {
+    let rule = quadrature::accurate();
+    let mut g = [Vec2::zeros(); 3];
+    let mut len = 0.0;
+    for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
+        let d = c.derivative(t);
+        let n = d.norm();
+        len += w * n;
+        if n > 0.0 {
+            let u = d / n;
+            for (gl, dw) in g.iter_mut().zip(derivative_weights(t)) {
+                *gl += u * (w * dw);
+            }
+        }
+    }
+    (len, g)
+}
+
+/// r·κ_max − 1 and its gradient over (P0, P1, P2), by the envelope theorem
+/// at the slowest parameter.
+fn curvature_gradient(c: &QuadBezier, r: f64) -> (f64, [Vec2; 3]) {
+    let (a, b) = c.legs();
+    let t = c.slowest_parameter();
+    let w = (1.0 - t) * a + t * b;
+    let wn = w.norm().max(1e-9);
+    let cr = cross(&a, &b);
+    let sgn = cr.signum();
+    let kappa = cr.abs() / (2.0 * wn.powi(3));
+    let u = w / wn;
+    // ∂|a×b|/∂a = sgn (b_y, −b_x), ∂|a×b|/∂b = sgn (−a_y, a_x)
+    let dca = Vec2::new(b.y, -b.x) * sgn;
+    let dcb = Vec2::new(-a.y, a.x) * sgn;
+    let k1 = 1.0 / (2.0 * wn.powi(3));
+    let k2 = 3.0 * cr.abs() / (2.0 * wn.powi(4));
+    let ga = (dca * k1 - u * ((1.0 - t) * k2)) * r;
+    let gb = (dcb * k1 - u * (t * k2)) * r;
+    (r * kappa - 1.0, [-ga, ga - gb, gb])
+}
+
+impl Chain {
+    /// Gradient over z of a function whose gradient over segment i's control
+    /// points is `g`.
+    fn pull_back(&self, i: usize, g: &[Vec2; 3]) -> Vec<f64> {
+        let mut out = vec![0.0; 2 * self.nv];
+        for (l, gl) in g.iter().enumerate() {
+            for (k, a) in self.points[i][l].alpha.iter().enumerate() {
+                out[2 * k] += a * gl.x;
+                out[2 * k + 1] += a * gl.y;
+            }
+        }
+        out
+    }
+
+    fn combo(&self, i: usize, w: [f64; 3]) -> AffinePoint {
+        let p = &self.points[i];
+        AffinePoint::combine(&[(w[0], &p[0]), (w[1], &p[1]), (w[2], &p[2])])
+    }
+}
+
+/// Coefficients of n·p(z) for an affine point p.
+fn dot_coeffs<'p>(p: &'p AffinePoint, n: &Vec2) -> impl Iterator<Item = (usize, f64)> + 'p {
+    let (nx, ny) = (n.x, n.y);
+    p.alpha
+        .iter()
+        .enumerate()
+        .flat_map(move |(k, a)| [(2 * k, a * nx), (2 * k + 1, a * ny)])
+}
+
+pub struct Solver<'p, 'a> {
+    problem: &'p WindowProblem<'a>,
+    chain: Chain,
+    rule: Rule,
+    stats: ScpStats,
+}
+
+impl<'p, 'a> Solver<'p, 'a> {
+    pub fn new(problem: &'p WindowProblem<'a>) -> Self {
+        Solver {
+            problem,
+            chain: problem.chain(),
+            rule: Rule::gauss_legendre(problem.settings.quadrature_nodes),
+            stats: ScpStats::default(),
+        }
+    }
+
+    fn limits(&self) -> (f64, f64, f64) {
+        let s = &self.problem.settings;
+        let l = &self.problem.limits;
+        (
+            l.min_length + s.length_margin,
+            l.max_length - s.length_margin,
+            l.min_turn_radius * (1.0 + s.turn_margin_relative),
+        )
+    }
+
+    fn screen_radius(&self, trust: f64) -> f64 {
+        (1.5 * trust + 1.0).min(self.problem.settings.screen_cap)
+    }
+
+    fn linearize(&self, z: &[f64], curves: &[QuadBezier], trust: f64) -> Linearization {
+        let p = self.problem;
+        let k = p.settings.subcurves;
+        let dt = p.limits.segment_time;
+        let (_, _, r_turn) = self.limits();
+        let screen = self.screen_radius(trust);
+        let mut hulls = Vec::new();
+        let mut screened_out = Vec::new();
+        for (i, c) in curves.iter().enumerate() {
+            let t0 = p.start_time + i as f64 * dt;
+            for (j, o) in p.obstacles.iter().enumerate() {
+                let radius = o.radius + p.settings.radius_margin;
+                let rel = o.relative_curve(c, t0, dt);
+                let centres = [o.position(t0), o.position(t0 + 0.5 * dt), o.position(t0 + dt)];
+                for s in 0..k {
+                    let (u0, u1) = (s as f64 / k as f64, (s + 1) as f64 / k as f64);
+                    let sub = rel.sub_curve(u0, u1);
+                    let closest = triangle_closest_to_origin(&sub.p);
+                    let dist = closest.norm();
+                    if dist - radius > screen {
+                        screened_out.push(ScreenedOut {
+                            segment: i,
+                            u0,
+                            u1,
+                            obstacle: j,
+                        });
+                        continue;
+                    }
+                    let normal = if dist > 1e-9 {
+                        closest / dist
+                    } else {
+                        let (d, t) = sub.closest_to_origin();
+                        if d > 1e-9 {
+                            sub.point(t) / d
+                        } else {
+                            let tan = sub.derivative(t);
+                            let tn = tan.norm().max(1e-12);
+                            Vec2::new(-tan.y, tan.x) / tn
+                        }
+                    };
+                    let weights = sub_curve_weights(u0, u1);
+                    let offsets = weights.map(|w| centres[0] * w[0] + centres[1] * w[1] + centres[2] * w[2]);
+                    hulls.push(HullRows {
+                        segment: i,
+                        weights,
+                        offsets,
+                        normal,
+                        radius,
+                    });
+                }
+            }
+        }
+        let mut length_correction = Vec::new();
+        let mut length_tangent = Vec::new();
+        let mut curvature = Vec::new();
+        let mut slowest = Vec::new();
+        let mut energy = Vec::new();
+        for (i, c) in curves.iter().enumerate() {
+            let (len, g) = length_gradient(c);
+            let model: f64 = self.rule.integrate(|t| c.derivative(t).norm());
+            length_correction.push(len - model);
+            length_tangent.push((len, self.chain.pull_back(i, &g)));
+            curvature.push(if r_turn > 0.0 {
+                let (v, g) = curvature_gradient(c, r_turn);
+                // A nearly straight segment is far from the limit; a row there
+                // would only carry a meaningless direction.
+                (v > -0.7).then(|| (v, self.chain.pull_back(i, &g)))
+            } else {
+                None
+            });
+            slowest.push(if p.limits.instantaneous_speed_limits {
+                let t = c.slowest_parameter();
+                let d = c.derivative(t);
+                let n = d.norm().max(1e-12);
+                let u = d / n;
+                let dw = derivative_weights(t);
+                let g = [u * dw[0], u * dw[1], u * dw[2]];
+                Some((n, self.chain.pull_back(i, &g)))
+            } else {
+                None
+            });
+            if p.cost.objective == Objective::Energy {
+                let nodes = self
+                    .rule
+                    .nodes
+                    .iter()
+                    .map(|&t| {
+                        let d = c.derivative(t);
+                        let s = d.norm().max(1e-9);
+                        let (h, h1, h2) = energy_density_derivatives(&p.cost.aircraft, s, dt);
+                        // Convexify: keep curvature positive, at least a small
+                        // fraction of the secant scale so steps stay bounded.
+                        let hmin = 1e-3 * h / (s * s);
+                        (d / s, s, h, h1, h2.max(hmin))
+                    })
+                    .collect();
+                energy.push(nodes);
+            }
+        }
+        let _ = z;
+        Linearization {
+            z_bar: z.to_vec(),
+            hulls,
+            screened_out,
+            length_correction,
+            length_tangent,
+            curvature,
+            slowest,
+            energy,
+        }
+    }
+
+    /// The model's value (objective + penalty), a function of z alone.
+    fn model_merit(&self, lin: &Linearization, z: &[f64], curves: &[QuadBezier]) -> f64 {
+        let p = self.problem;
+        let (lmin, lmax, _) = self.limits();
+        let scale = self.objective_scale();
+        let mu = p.settings.penalty;
+        let dz: Vec<f64> = z.iter().zip(&lin.z_bar).map(|(a, b)| a - b).collect();
+        let lin_at = |g: &[f64]| g.iter().zip(&dz).map(|(a, b)| a * b).sum::<f64>();
+        let mut f = 0.0;
+        let mut viol = 0.0;
+        let model_len: Vec<f64> = curves
+            .iter()
+            .enumerate()
+            .map(|(i, c)| self.rule.integrate(|t| c.derivative(t).norm()) + lin.length_correction[i])
+            .collect();
+        let to_go = (p.goal - curves.last().map(|c| c.p[2]).unwrap_or(p.start)).norm();
+        match p.cost.objective {
+            Objective::Length => f += model_len.iter().sum::<f64>() + to_go,
+            Objective::Time => {
+                f += to_go / p.limits.max_speed() + self.problem.time_length_weight() * model_len.iter().sum::<f64>()
+            }
+            Objective::Energy => {
+                for (i, c) in curves.iter().enumerate() {
+                    for ((&t, &w), &(u, s, h, h1, h2)) in self.rule.nodes.iter().zip(&self.rule.weights).zip(&lin.energy[i]) {
+                        let d = u.dot(&c.derivative(t)) - s;
+                        f += w * (h + h1 * d + 0.5 * h2 * d * d);
+                    }
+                }
+                f += to_go * p.cost.optimal_energy_per_metre;
+            }
+        }
+        for (i, len) in model_len.iter().enumerate() {
+            viol += (len - lmax).max(0.0);
+            let short_ok = p.short_last && i + 1 == curves.len();
+            if !short_ok {
+                let (l0, g) = &lin.length_tangent[i];
+                viol += (lmin - (l0 + lin_at(g))).max(0.0);
+            }
+            if let Some((v, g)) = &lin.curvature[i] {
+                viol += (v + lin_at(g)).max(0.0);
+            }
+            viol += self.speed_violation_model(lin, i, curves, &lin_at);
+        }
+        for h in &lin.hulls {
+            viol += h.violation(curves);
+        }
+        viol += self.screened_out_violation(lin, curves);
+        f / scale + mu * viol
+    }
+
+    fn speed_violation_model(&self, lin: &Linearization, i: usize, curves: &[QuadBezier], lin_at: &dyn Fn(&[f64]) -> f64) -> f64 {
+        let p = self.problem;
+        if !p.limits.instantaneous_speed_limits {
+            return 0.0;
+        }
+        let dt = p.limits.segment_time;
+        let c = &curves[i];
+        let vmax = p.limits.max_length - p.settings.length_margin;
+        let mut v = (c.derivative(0.0).norm() - vmax).max(0.0) + (c.derivative(1.0).norm() - vmax).max(0.0);
+        let short_ok = p.short_last && i + 1 == curves.len();
+        if let (Some((s0, g)), false) = (&lin.slowest[i], short_ok) {
+            v += (p.limits.min_speed() * dt + p.settings.length_margin - (s0 + lin_at(g))).max(0.0);
+        }
+        v
+    }
+
+    fn screened_out_violation(&self, lin: &Linearization, curves: &[QuadBezier]) -> f64 {
+        let p = self.problem;
+        let dt = p.limits.segment_time;
+        lin.screened_out
+            .iter()
+            .map(|s| {
+                let o = &p.obstacles[s.obstacle];
+                let t0 = p.start_time + s.segment as f64 * dt;
+                let sub = o.relative_curve(&curves[s.segment], t0, dt).sub_curve(s.u0, s.u1);
+                (o.radius + p.settings.radius_margin - sub.closest_to_origin().0).max(0.0)
+            })
+            .sum()
+    }
+
+    /// The true merit: exact objective and exact nonlinear constraints, with
+    /// obstacle pairs judged by the same half-plane rows the subproblem used.
+    fn true_merit(&self, lin: &Linearization, curves: &[QuadBezier]) -> f64 {
+        let p = self.problem;
+        let (lmin, lmax, r_turn) = self.limits();
+        let mu = p.settings.penalty;
+        let mut f = p.exact_objective(curves);
+        if p.cost.objective == Objective::Time {
+            f += p.time_length_weight() * curves.iter().map(|c| c.arc_length()).sum::<f64>();
+        }
+        let mut viol = 0.0;
+        let dt = p.limits.segment_time;
+        for (i, c) in curves.iter().enumerate() {
+            let len = c.arc_length();
+            viol += (len - lmax).max(0.0);
+            let short_ok = p.short_last && i + 1 == curves.len();
+            if !short_ok {
+                viol += (lmin - len).max(0.0);
+            }
+            if r_turn > 0.0 {
+                viol += (r_turn * c.max_curvature().min(1e3) - 1.0).max(0.0);
+            }
+            if p.limits.instantaneous_speed_limits {
+                let vmax = p.limits.max_length - p.settings.length_margin;
+                viol += (c.derivative(0.0).norm() - vmax).max(0.0) + (c.derivative(1.0).norm() - vmax).max(0.0);
+                if !short_ok {
+                    let slow = c.derivative(c.slowest_parameter()).norm();
+                    viol += (p.limits.min_speed() * dt + p.settings.length_margin - slow).max(0.0);
+                }
+            }
+        }
+        for h in &lin.hulls {
+            viol += h.violation(curves);
+        }
+        viol += self.screened_out_violation(lin, curves);
+        f / self.objective_scale() + mu * viol
+    }
+
+    fn objective_scale(&self) -> f64 {
+        self.problem.objective_scale()
+    }
+
+    /// Assemble and solve the convex subproblem; returns the new z.
+    fn solve_subproblem(&mut self, lin: &Linearization, curves: &[QuadBezier], trust: f64) -> Option<Vec<f64>> {
+        let p = self.problem;
+        let nz = 2 * self.chain.nv;
+        let nseg = curves.len();
+        let g = self.rule.nodes.len();
+        let (lmin, lmax, _) = self.limits();
+        let scale = self.objective_scale();
+        let mu = p.settings.penalty;
+        let dt = p.limits.segment_time;
+        // Variable layout: z | s (speed epigraphs) | ℓ_f | slacks.
+        let s_base = nz;
+        let lf = if p.terminal { None } else { Some(s_base + nseg * g) };
+        let mut next_var = s_base + nseg * g + lf.is_some() as usize;
+        let mut slack = || {
+            next_var += 1;
+            next_var - 1
+        };
+        let mut rows = Rows::default();
+        let mut q: Vec<(usize, f64)> = Vec::new();
+        let mut pm: Vec<(usize, usize, f64)> = Vec::new();
+        let mut slacks = Vec::new();
+
+        // Trust region on z (∞-norm).
+        for j in 0..nz {
+            rows.leq([(j, 1.0)], lin.z_bar[j] + trust);
+            rows.leq([(j, -1.0)], -lin.z_bar[j] + trust);
+        }
+        // Speed epigraphs s_ik ≥ |B'_i(t_k)| and the length upper bound.
+        for i in 0..nseg {
+            for (k, &t) in self.rule.nodes.iter().enumerate() {
+                let d = self.chain.combo(i, derivative_weights(t));
+                let sv = s_base + i * g + k;
+                let rx: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m, -a)).collect();
+                let ry: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m + 1, -a)).collect();
+                rows.soc(vec![(vec![(sv, -1.0)], 0.0), (rx, d.offset.x), (ry, d.offset.y)]);
+            }
+            let sl = slack();
+            slacks.push(sl);
+            let mut coeffs: Vec<(usize, f64)> = (0..g).map(|k| (s_base + i * g + k, self.rule.weights[k])).collect();
+            coeffs.push((sl, -1.0));
+            rows.leq(coeffs, lmax - lin.length_correction[i]);
+            // ℓ ≥ ℓ_min by the tangent of the convex arc length (conservative).
+            if !(p.short_last && i + 1 == nseg) {
+                let (l0, gr) = &lin.length_tangent[i];
+                let sl = slack();
+                slacks.push(sl);
+                let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
+                let mut c: Vec<(usize, f64)> = gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
+                c.push((sl, -1.0));
+                rows.leq(c, l0 - gz - lmin);
+            }
+            if let Some((v, gr)) = &lin.curvature[i] {
+                let sl = slack();
+                slacks.push(sl);
+                let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
+                let mut c: Vec<(usize, f64)> = gr.iter().enumerate().map(|(j, v)| (j, *v)).collect();
+                c.push((sl, -1.0));
+                rows.leq(c, -v + gz);
+            }
+            if p.limits.instantaneous_speed_limits {
+                let vmax = p.limits.max_length - p.settings.length_margin;
+                for t in [0.0, 1.0] {
+                    let d = self.chain.combo(i, derivative_weights(t));
+                    let sl = slack();
+                    slacks.push(sl);
+                    let rx: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m, -a)).collect();
+                    let ry: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m + 1, -a)).collect();
+                    rows.soc(vec![(vec![(sl, -1.0)], vmax), (rx, d.offset.x), (ry, d.offset.y)]);
+                }
+                if let (Some((s0, gr)), false) = (&lin.slowest[i], p.short_last && i + 1 == nseg) {
+                    let sl = slack();
+                    slacks.push(sl);
+                    let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
+                    let mut c: Vec<(usize, f64)> = gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
+                    c.push((sl, -1.0));
+                    rows.leq(c, s0 - gz - p.limits.min_speed() * dt - p.settings.length_margin);
+                }
+            }
+        }
+        // Obstacle half-planes, one slack per pair.
+        for h in &lin.hulls {
+            let sl = slack();
+            slacks.push(sl);
+            for l in 0..3 {
+                let q_l = self.chain.combo(h.segment, h.weights[l]);
+                let mut c: Vec<(usize, f64)> = dot_coeffs(&q_l, &h.normal).map(|(j, v)| (j, -v)).collect();
+                c.push((sl, -1.0));
+                rows.leq(c, h.normal.dot(&(q_l.offset - h.offsets[l])) - h.radius);
+            }
+        }
+        // ℓ_f ≥ |goal − P2_m|.
+        if let Some(lfv) = lf {
+            let end = &self.chain.points[nseg - 1][2];
+            let rx: Vec<(usize, f64)> = end.alpha.iter().enumerate().map(|(m, a)| (2 * m, *a)).collect();
+            let ry: Vec<(usize, f64)> = end.alpha.iter().enumerate().map(|(m, a)| (2 * m + 1, *a)).collect();
+            rows.soc(vec![
+                (vec![(lfv, -1.0)], 0.0),
+                (rx, p.goal.x - end.offset.x),
+                (ry, p.goal.y - end.offset.y),
+            ]);
+        }
+        let nx = next_var;
+        for &sl in &slacks {
+            rows.leq([(sl, -1.0)], 0.0);
+            q.push((sl, mu));
+        }
+        // Objective.
+        let length_weight = match p.cost.objective {
+            Objective::Length => 1.0,
+            Objective::Time => p.time_length_weight(),
+            Objective::Energy => 0.0,
+        };
+        let to_go_weight = match p.cost.objective {
+            Objective::Length => 1.0,
+            Objective::Time => 1.0 / p.limits.max_speed(),
+            Objective::Energy => p.cost.optimal_energy_per_metre,
+        };
+        if length_weight > 0.0 {
+            for i in 0..nseg {
+                for k in 0..g {
+                    q.push((s_base + i * g + k, length_weight * self.rule.weights[k] / scale));
+                }
+            }
+        }
+        if let Some(lfv) = lf {
+            q.push((lfv, to_go_weight / scale));
+        }
+        if p.cost.objective == Objective::Energy {
+            for i in 0..nseg {
+                for (k, &t) in self.rule.nodes.iter().enumerate() {
+                    let (u, s, _h, h1, h2) = lin.energy[i][k];
+                    let w = self.rule.weights[k] / scale;
+                    let d = self.chain.combo(i, derivative_weights(t));
+                    // δ = u·B'(z) − s̄ = a·z + β
+                    let a: Vec<(usize, f64)> = dot_coeffs(&d, &u).filter(|(_, v)| *v != 0.0).collect();
+                    let beta = u.dot(&d.offset) - s;
+                    for &(j, aj) in &a {
+                        q.push((j, w * (h1 + h2 * beta) * aj));
+                        for &(m, am) in &a {
+                            if m >= j {
+                                pm.push((j, m, w * h2 * aj * am));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut qv = vec![0.0; nx];
+        for (j, v) in q {
+            qv[j] += v;
+        }
+        let (pi, pj, pv): (Vec<_>, Vec<_>, Vec<_>) = pm.into_iter().fold((vec![], vec![], vec![]), |mut acc, (a, b, v)| {
+            acc.0.push(a);
+            acc.1.push(b);
+            acc.2.push(v);
+            acc
+        });
+        let pmat = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
+        let amat = CscMatrix::new_from_triplets(rows.n, nx, rows.i, rows.j, rows.v);
+        self.stats.max_rows = self.stats.max_rows.max(rows.n);
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(60)
+            .presolve_enable(false)
+            .build()
+            .ok()?;
+        self.stats.solves += 1;
+        let mut solver = match DefaultSolver::new(&pmat, &qv, &amat, &rows.b, &rows.cones, settings) {
+            Ok(s) => s,
+            Err(_) => {
+                self.stats.solver_failures += 1;
+                return None;
+            }
+        };
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => Some(solver.solution.x[..nz].to_vec()),
+            _ => {
+                self.stats.solver_failures += 1;
+                None
+            }
+        }
+    }
+
+    /// Runs SCP from `z0` until the model predicts no further decrease, the
+    /// trust region collapses, the iteration cap, or `deadline`.
+    pub fn run(mut self, z0: Vec<f64>, deadline: Option<Instant>) -> ScpOutcome {
+        let p = self.problem;
+        let s = p.settings;
+        let mut z = z0;
+        let mut curves = p.curves(&z);
+        let mut trust = s.initial_trust_radius;
+        for _ in 0..s.max_iterations {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                break;
+            }
+            self.stats.iterations += 1;
+            let lin = self.linearize(&z, &curves, trust);
+            let Some(z_new) = self.solve_subproblem(&lin, &curves, trust) else {
+                self.stats.rejected_steps += 1;
+                trust *= 0.25;
+                if trust < s.min_trust_radius {
+                    break;
+                }
+                continue;
+            };
+            let new_curves = p.curves(&z_new);
+            let model_old = self.model_merit(&lin, &z, &curves);
+            let model_new = self.model_merit(&lin, &z_new, &new_curves);
+            let predicted = model_old - model_new;
+            if predicted <= s.tolerance * 1e-3 {
+                break;
+            }
+            let actual = self.true_merit(&lin, &curves) - self.true_merit(&lin, &new_curves);
+            let ratio = actual / predicted;
+            let step = z.iter().zip(&z_new).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            if ratio >= 0.1 {
+                z = z_new;
+                curves = new_curves;
+                if ratio > 0.75 && step > 0.9 * trust {
+                    trust = (2.0 * trust).min(s.max_trust_radius);
+                } else if ratio < 0.25 {
+                    trust *= 0.5;
+                }
+                if predicted < s.tolerance {
+                    break;
+                }
+            } else {
+                self.stats.rejected_steps += 1;
+                trust = 0.25 * step.min(trust);
+            }
+            if trust < s.min_trust_radius {
+                break;
+            }
+        }
+        let verdict = p.verify(&curves);
+        ScpOutcome {
+            objective: p.exact_objective(&curves),
+            z,
+            curves,
+            verdict,
+            stats: self.stats,
+        }
+    }
+}
