@@ -8,9 +8,17 @@ use planner::Objective;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let seeds: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
-    let objective = args.get(2).and_then(|s| Objective::parse(s)).unwrap_or_default();
+    let objective = args
+        .get(2)
+        .and_then(|s| Objective::parse(s))
+        .unwrap_or_default();
     let mut scenarios: Vec<Scenario> = (1..=seeds).map(Scenario::paper_random).collect();
-    scenarios.extend([Scenario::figure_9(false), Scenario::figure_9(true), Scenario::figure_10(false), Scenario::figure_10(true)]);
+    scenarios.extend([
+        Scenario::figure_9(false),
+        Scenario::figure_9(true),
+        Scenario::figure_10(false),
+        Scenario::figure_10(true),
+    ]);
     for mut s in scenarios {
         s.objective = objective;
         let result = plan_mission(&s.mission(), None).expect("valid scenario");

@@ -38,10 +38,29 @@ impl QuadBezier {
         (self.p[1] - self.p[0], self.p[2] - self.p[1])
     }
 
-    /// True arc length, by a quadrature accurate to round-off for any segment
-    /// that is not close to a cusp.
+    /// True arc length, in closed form: |B'(t)| = 2 sqrt(A t² + B t + C) with
+    /// A = |b−a|², B = 2a·(b−a), C = |a|², whose integral is elementary.
+    /// A nearly uniform-speed segment (A ≪ C) uses quadrature instead, where
+    /// the closed form would cancel and the integrand is nearly constant.
     pub fn arc_length(&self) -> f64 {
-        quadrature::accurate().integrate(|t| self.derivative(t).norm())
+        let (a, b) = self.legs();
+        let d = b - a;
+        let (qa, qb, qc) = (d.norm_squared(), 2.0 * a.dot(&d), a.norm_squared());
+        if qa <= 1e-6 * qc || qa == 0.0 {
+            return quadrature::accurate().integrate(|t| self.derivative(t).norm());
+        }
+        // k = (4AC − B²)/(4A²) = (a×d)²/A² ≥ 0: a sum of squares, so computed
+        // from the cross product without cancellation.
+        let k = (cross(&a, &d) / qa).powi(2);
+        let f = |u: f64| {
+            if k > 0.0 {
+                0.5 * (u * (u * u + k).sqrt() + k * (u / k.sqrt()).asinh())
+            } else {
+                0.5 * u * u.abs()
+            }
+        };
+        let u0 = qb / (2.0 * qa);
+        2.0 * qa.sqrt() * (f(1.0 + u0) - f(u0))
     }
 
     /// Curvature at t: |B' × B''| / |B'|³ = |a × b| / (2 |w(t)|³).
@@ -218,9 +237,8 @@ mod tests {
             x1 in -10.0..10.0f64, y1 in -10.0..10.0f64, x2 in -10.0..10.0f64, y2 in -10.0..10.0f64,
         ) {
             let c = QuadBezier::new(v(0.0, 0.0), v(x1, y1), v(x2, y2));
-            prop_assume!(c.max_curvature() < 10.0);
-            let dense = polyline_length(&c, 20000);
-            prop_assert!((c.arc_length() - dense).abs() < 1e-6 * (1.0 + dense));
+                        let dense = polyline_length(&c, 20000);
+            prop_assert!((c.arc_length() - dense).abs() < 1e-7 * (1.0 + dense));
         }
 
         #[test]

@@ -30,13 +30,35 @@ impl Default for Tolerance {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Violation {
-    TooShort { segment: usize, length: f64 },
-    TooLong { segment: usize, length: f64 },
-    TooTight { segment: usize, radius: f64 },
-    TooSlow { segment: usize, speed: f64 },
-    TooFast { segment: usize, speed: f64 },
-    Collision { segment: usize, obstacle: usize, clearance: f64 },
-    Discontinuous { joint: usize, mismatch: f64 },
+    TooShort {
+        segment: usize,
+        length: f64,
+    },
+    TooLong {
+        segment: usize,
+        length: f64,
+    },
+    TooTight {
+        segment: usize,
+        radius: f64,
+    },
+    TooSlow {
+        segment: usize,
+        speed: f64,
+    },
+    TooFast {
+        segment: usize,
+        speed: f64,
+    },
+    Collision {
+        segment: usize,
+        obstacle: usize,
+        clearance: f64,
+    },
+    Discontinuous {
+        joint: usize,
+        mismatch: f64,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -76,7 +98,9 @@ pub fn check_chain(
             violations.push(Violation::TooLong { segment: i, length });
         }
         let kappa = c.max_curvature();
-        if limits.min_turn_radius > 0.0 && kappa * limits.min_turn_radius > 1.0 + tol.curvature_relative {
+        if limits.min_turn_radius > 0.0
+            && kappa * limits.min_turn_radius > 1.0 + tol.curvature_relative
+        {
             violations.push(Violation::TooTight {
                 segment: i,
                 radius: 1.0 / kappa,
@@ -88,10 +112,18 @@ pub fn check_chain(
             let fastest = c.derivative(0.0).norm().max(c.derivative(1.0).norm()) / dt;
             let slowest = c.derivative(c.slowest_parameter()).norm() / dt;
             if fastest > limits.max_speed() * (1.0 + tol.curvature_relative) {
-                violations.push(Violation::TooFast { segment: i, speed: fastest });
+                violations.push(Violation::TooFast {
+                    segment: i,
+                    speed: fastest,
+                });
             }
-            if slowest < limits.min_speed() * (1.0 - tol.curvature_relative) && !(short_last && last) {
-                violations.push(Violation::TooSlow { segment: i, speed: slowest });
+            if slowest < limits.min_speed() * (1.0 - tol.curvature_relative)
+                && !(short_last && last)
+            {
+                violations.push(Violation::TooSlow {
+                    segment: i,
+                    speed: slowest,
+                });
             }
         }
         let t0 = start_time + i as f64 * dt;
@@ -108,7 +140,8 @@ pub fn check_chain(
         }
         if i > 0 {
             let prev = &curves[i - 1];
-            let mismatch = (prev.p[2] - c.p[0]).norm() + (prev.derivative(1.0) - c.derivative(0.0)).norm();
+            let mismatch =
+                (prev.p[2] - c.p[0]).norm() + (prev.derivative(1.0) - c.derivative(0.0)).norm();
             if mismatch > tol.continuity * (1.0 + c.p[0].norm()) {
                 violations.push(Violation::Discontinuous { joint: i, mismatch });
             }

@@ -26,7 +26,10 @@ pub(crate) fn require_finite(field: &str, value: f64) -> Result<(), PlanError> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(invalid(field, format!("must be a finite number, got {value}")))
+        Err(invalid(
+            field,
+            format!("must be a finite number, got {value}"),
+        ))
     }
 }
 

@@ -69,7 +69,10 @@ impl PlannerConfig {
         if !(1..=MAX_SEGMENTS_PER_WINDOW).contains(&self.segments_per_window) {
             return Err(invalid(
                 "segments_per_window",
-                format!("must be in 1..={MAX_SEGMENTS_PER_WINDOW}, got {}", self.segments_per_window),
+                format!(
+                    "must be in 1..={MAX_SEGMENTS_PER_WINDOW}, got {}",
+                    self.segments_per_window
+                ),
             ));
         }
         if let Some(f) = self.field_of_view {
@@ -225,7 +228,12 @@ fn wrap(a: f64) -> f64 {
 /// A guess built by steering: each segment's end tangent turns toward
 /// `target(i)` by at most `max_turn`, with the chain's C1 rule deciding the
 /// middle control points, so the guess is a valid chain by construction.
-fn steer(problem: &WindowProblem, target: &dyn Fn(usize) -> f64, length: f64, max_turn: f64) -> Vec<QuadBezier> {
+fn steer(
+    problem: &WindowProblem,
+    target: &dyn Fn(usize) -> f64,
+    length: f64,
+    max_turn: f64,
+) -> Vec<QuadBezier> {
     let mut p0 = problem.start;
     let mut d_prev = problem
         .start_tangent
@@ -254,10 +262,17 @@ fn cruise_length(config: &PlannerConfig) -> f64 {
         Objective::Time => l.max_length,
         Objective::Energy => config.aircraft.optimal_cruise().0 * l.segment_time,
     };
-    preferred.clamp(l.min_length + 0.05 * (l.max_length - l.min_length), l.max_length - 0.05 * (l.max_length - l.min_length))
+    preferred.clamp(
+        l.min_length + 0.05 * (l.max_length - l.min_length),
+        l.max_length - 0.05 * (l.max_length - l.min_length),
+    )
 }
 
-fn guesses(problem: &WindowProblem, config: &PlannerConfig, previous: Option<&[Segment]>) -> Vec<(StartKind, Vec<f64>)> {
+fn guesses(
+    problem: &WindowProblem,
+    config: &PlannerConfig,
+    previous: Option<&[Segment]>,
+) -> Vec<(StartKind, Vec<f64>)> {
     let goal_dir = angle_of(&(problem.goal - problem.start));
     let l = cruise_length(config);
     let r = config.limits.min_turn_radius.max(1e-6);
@@ -281,10 +296,18 @@ fn guesses(problem: &WindowProblem, config: &PlannerConfig, previous: Option<&[S
         out.push((StartKind::Previous, problem.decision_vector(&curves)));
     }
     let goal_directed = steer(problem, &|_| goal_dir, l, max_turn);
-    out.push((StartKind::GoalDirected, problem.decision_vector(&goal_directed)));
+    out.push((
+        StartKind::GoalDirected,
+        problem.decision_vector(&goal_directed),
+    ));
     let quarter = std::f64::consts::FRAC_PI_4;
     for (kind, side) in [(StartKind::CurveRight, -1.0), (StartKind::CurveLeft, 1.0)] {
-        let c = steer(problem, &|i| goal_dir + side * quarter * (i as f64 + 1.0) / m, l, max_turn);
+        let c = steer(
+            problem,
+            &|i| goal_dir + side * quarter * (i as f64 + 1.0) / m,
+            l,
+            max_turn,
+        );
         out.push((kind, problem.decision_vector(&c)));
     }
     out
@@ -324,10 +347,14 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     require_finite_point("goal", &req.goal)?;
     req.field.validate()?;
     if let Some(id) = req.field.covering(req.state.position, req.state.time) {
-        return Err(invalid("state.position", format!("lies inside {}", id.field())));
+        return Err(invalid(
+            "state.position",
+            format!("lies inside {}", id.field()),
+        ));
     }
     if let Some(id) = req.field.covering(req.goal, req.state.time) {
-        if req.field.obstacles[req.field.ids.iter().position(|x| *x == id).unwrap_or(0)].is_static() {
+        if req.field.obstacles[req.field.ids.iter().position(|x| *x == id).unwrap_or(0)].is_static()
+        {
             return Err(invalid("goal", format!("lies inside {}", id.field())));
         }
     }
@@ -362,7 +389,13 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     let mut stats = ScpStats::default();
     let mut best: Option<Best> = None;
     let mut deadline_reached = false;
-    let solve = |problem: &WindowProblem, starts: Vec<(StartKind, Vec<f64>)>, stop_at_first: bool, best: &mut Option<Best>, reports: &mut Vec<StartReport>, stats: &mut ScpStats, deadline_reached: &mut bool| {
+    let solve = |problem: &WindowProblem,
+                 starts: Vec<(StartKind, Vec<f64>)>,
+                 stop_at_first: bool,
+                 best: &mut Option<Best>,
+                 reports: &mut Vec<StartReport>,
+                 stats: &mut ScpStats,
+                 deadline_reached: &mut bool| {
         for (kind, z0) in starts {
             if req.deadline.is_some_and(|d| Instant::now() >= d) {
                 *deadline_reached = true;
@@ -384,7 +417,11 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 objective: outcome.objective,
                 stats: outcome.stats,
             });
-            if feasible && best.as_ref().is_none_or(|b| outcome.objective < b.objective - 1e-12) {
+            if feasible
+                && best
+                    .as_ref()
+                    .is_none_or(|b| outcome.objective < b.objective - 1e-12)
+            {
                 *best = Some(Best {
                     curves: outcome.curves,
                     objective: outcome.objective,
@@ -405,32 +442,59 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     // exactly at it, each within [ℓ_min, ℓ_max]; the shortest-time k first.
     if distance <= m as f64 * limits.max_length {
         let k_lo = ((distance / limits.max_length).ceil() as usize).max(1);
+        let k_hi = (k_lo + 1).min(m);
         for short_last in [false, true] {
-            for k in k_lo..=m {
+            // The shorter last segment is only a fallback when no full-length
+            // arrival exists and the goal is closer than ℓ_min.
+            if short_last && (best.is_some() || distance >= limits.min_length) {
+                break;
+            }
+            for k in k_lo..=k_hi {
                 let problem = WindowProblem {
                     segments: k,
                     terminal: true,
                     short_last,
                     ..base.clone()
                 };
+                // Arrival windows are cheap to get right: stop at the first
+                // feasible start for each segment count.
                 let starts = guesses(&problem, config, req.previous);
-                solve(&problem, starts, lazy, &mut best, &mut reports, &mut stats, &mut deadline_reached);
+                solve(
+                    &problem,
+                    starts,
+                    true,
+                    &mut best,
+                    &mut reports,
+                    &mut stats,
+                    &mut deadline_reached,
+                );
                 if best.is_some() && (lazy || config.objective == Objective::Time) {
                     break;
                 }
-            }
-            // The shorter last segment is only a fallback when no full-length
-            // arrival exists, and only when the goal is closer than ℓ_min.
-            if best.is_some() || distance >= limits.max_length {
-                break;
             }
         }
     }
     if best.is_none() && !deadline_reached {
         let starts = guesses(&base, config, req.previous);
-        solve(&base, starts, lazy, &mut best, &mut reports, &mut stats, &mut deadline_reached);
+        solve(
+            &base,
+            starts,
+            lazy,
+            &mut best,
+            &mut reports,
+            &mut stats,
+            &mut deadline_reached,
+        );
         if best.is_none() && !deadline_reached {
-            solve(&base, fan_guesses(&base, config), true, &mut best, &mut reports, &mut stats, &mut deadline_reached);
+            solve(
+                &base,
+                fan_guesses(&base, config),
+                true,
+                &mut best,
+                &mut reports,
+                &mut stats,
+                &mut deadline_reached,
+            );
         }
     }
     let Some(best) = best else {

@@ -6,13 +6,13 @@ pub mod aircraft;
 pub mod bezier;
 pub mod check;
 pub mod error;
+pub mod horizon;
 pub mod limits;
 pub mod mission;
 pub mod objectives;
 pub mod obstacles;
 pub mod quadrature;
 pub mod scenario;
-pub mod horizon;
 pub mod scp;
 
 pub use aircraft::Aircraft;

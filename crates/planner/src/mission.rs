@@ -4,7 +4,9 @@
 use crate::bezier::{QuadBezier, Vec2};
 use crate::check::{check_chain, Tolerance};
 use crate::error::{invalid, require_finite_point};
-use crate::horizon::{plan_window, PlannerConfig, Segment, StartKind, State, WindowPlan, WindowRequest};
+use crate::horizon::{
+    plan_window, PlannerConfig, Segment, StartKind, State, WindowPlan, WindowRequest,
+};
 use crate::objectives::{segment_energy, Objective};
 use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
@@ -100,7 +102,10 @@ impl Mission {
         if let Some(v) = self.start_velocity {
             require_finite_point("start_velocity", &v)?;
             if v.norm() < 1e-9 {
-                return Err(invalid("start_velocity", "must be non-zero; omit it to leave the heading free"));
+                return Err(invalid(
+                    "start_velocity",
+                    "must be non-zero; omit it to leave the heading free",
+                ));
             }
         }
         self.field.validate()?;
@@ -108,7 +113,9 @@ impl Mission {
             return Err(invalid("start", format!("lies inside {}", id.field())));
         }
         for (o, id) in self.field.obstacles.iter().zip(&self.field.ids) {
-            if o.is_static() && (o.center - self.goal).norm() <= o.radius + self.config.safety_margin {
+            if o.is_static()
+                && (o.center - self.goal).norm() <= o.radius + self.config.safety_margin
+            {
                 return Err(invalid("goal", format!("lies inside {}", id.field())));
             }
         }
@@ -156,14 +163,23 @@ impl Mission {
     }
 }
 
-fn report(index: usize, time: f64, outcome: WindowOutcome, plan: Option<&WindowPlan>, reason: Option<String>, wall: f64) -> WindowReport {
+fn report(
+    index: usize,
+    time: f64,
+    outcome: WindowOutcome,
+    plan: Option<&WindowPlan>,
+    reason: Option<String>,
+    wall: f64,
+) -> WindowReport {
     WindowReport {
         index,
         time,
         outcome,
         stats: plan.map(|p| p.stats).unwrap_or_default(),
         starts_tried: plan.map(|p| p.starts.len()).unwrap_or(0),
-        starts_feasible: plan.map(|p| p.starts.iter().filter(|s| s.feasible).count()).unwrap_or(0),
+        starts_feasible: plan
+            .map(|p| p.starts.iter().filter(|s| s.feasible).count())
+            .unwrap_or(0),
         winning_start: plan.map(|p| p.winning_start),
         obstacles_in_view: plan.map(|p| p.obstacles_in_view).unwrap_or(0),
         wall_time_ms: wall,
@@ -174,7 +190,10 @@ fn report(index: usize, time: f64, outcome: WindowOutcome, plan: Option<&WindowP
 /// Flies the receding horizon from start to goal: each window sees only the
 /// obstacles in its field of view, the first segment is committed, and the
 /// loop ends at the goal or with a status that says why not.
-pub fn plan_mission(mission: &Mission, deadline: Option<Instant>) -> Result<MissionResult, PlanError> {
+pub fn plan_mission(
+    mission: &Mission,
+    deadline: Option<Instant>,
+) -> Result<MissionResult, PlanError> {
     let began = Instant::now();
     mission.validate()?;
     let config = &mission.config;
@@ -211,7 +230,14 @@ pub fn plan_mission(mission: &Mission, deadline: Option<Instant>) -> Result<Miss
             Ok(plan) => {
                 let seg = plan.segments[0];
                 let arrived = plan.reaches_goal && plan.segments.len() == 1;
-                windows.push(report(index, state.time, WindowOutcome::Planned, Some(&plan), None, plan.wall_time_ms));
+                windows.push(report(
+                    index,
+                    state.time,
+                    WindowOutcome::Planned,
+                    Some(&plan),
+                    None,
+                    plan.wall_time_ms,
+                ));
                 previous = Some(plan.segments);
                 (seg, arrived)
             }
@@ -222,22 +248,52 @@ pub fn plan_mission(mission: &Mission, deadline: Option<Instant>) -> Result<Miss
                 // Fly on along the last safe plan while it lasts and stays
                 // clear of everything in view now.
                 let fallback = previous.as_ref().filter(|p| p.len() >= 2).and_then(|p| {
-                    let view = mission.field.in_view(state.position, state.time, dt, config.field_of_view(), config.safety_margin);
-                    let verdict = check_chain(&[p[1].curve], state.time, &config.limits, &view.obstacles, false, &Tolerance::default());
+                    let view = mission.field.in_view(
+                        state.position,
+                        state.time,
+                        dt,
+                        config.field_of_view(),
+                        config.safety_margin,
+                    );
+                    let verdict = check_chain(
+                        &[p[1].curve],
+                        state.time,
+                        &config.limits,
+                        &view.obstacles,
+                        false,
+                        &Tolerance::default(),
+                    );
                     verdict.is_feasible().then(|| p[1..].to_vec())
                 });
                 let wall = t_window.elapsed().as_secs_f64() * 1e3;
                 match fallback {
                     Some(rest) => {
-                        windows.push(report(index, state.time, WindowOutcome::FlewPreviousPlan, None, Some(err.to_string()), wall));
+                        windows.push(report(
+                            index,
+                            state.time,
+                            WindowOutcome::FlewPreviousPlan,
+                            None,
+                            Some(err.to_string()),
+                            wall,
+                        ));
                         let seg = rest[0];
-                        let arrived = rest.len() == 1 && (seg.curve.p[2] - mission.goal).norm() < 1e-9;
+                        let arrived =
+                            rest.len() == 1 && (seg.curve.p[2] - mission.goal).norm() < 1e-9;
                         previous = Some(rest);
                         (seg, arrived)
                     }
                     None => {
-                        windows.push(report(index, state.time, WindowOutcome::Failed, None, Some(err.to_string()), wall));
-                        status = if matches!(err, PlanError::Solver { .. }) && deadline.is_some_and(|d| Instant::now() >= d) {
+                        windows.push(report(
+                            index,
+                            state.time,
+                            WindowOutcome::Failed,
+                            None,
+                            Some(err.to_string()),
+                            wall,
+                        ));
+                        status = if matches!(err, PlanError::Solver { .. })
+                            && deadline.is_some_and(|d| Instant::now() >= d)
+                        {
                             MissionStatus::Deadline
                         } else {
                             MissionStatus::NoFeasiblePlan
@@ -272,7 +328,10 @@ pub fn plan_mission(mission: &Mission, deadline: Option<Instant>) -> Result<Miss
         }
     }
     if status == MissionStatus::StepBudgetExhausted {
-        reason = Some(format!("the goal was not reached within {} windows", mission.step_budget()));
+        reason = Some(format!(
+            "the goal was not reached within {} windows",
+            mission.step_budget()
+        ));
     }
     let metrics = mission.metrics(&flown);
     Ok(MissionResult {
@@ -302,7 +361,10 @@ fn resample(curves: &[QuadBezier], n: usize) -> Vec<Vec2> {
 /// paper's sec. III.D comparison). It starts from the receding-horizon
 /// mission and tries its segment count and one fewer; the best exact
 /// objective among feasible results wins.
-pub fn plan_full_knowledge(mission: &Mission, deadline: Option<Instant>) -> Result<MissionResult, PlanError> {
+pub fn plan_full_knowledge(
+    mission: &Mission,
+    deadline: Option<Instant>,
+) -> Result<MissionResult, PlanError> {
     let began = Instant::now();
     let receding = plan_mission(mission, deadline)?;
     if !receding.reached_goal() {
@@ -327,7 +389,9 @@ pub fn plan_full_knowledge(mission: &Mission, deadline: Option<Instant>) -> Resu
         })
         .collect();
     let rh_curves: Vec<QuadBezier> = receding.segments.iter().map(|s| s.curve).collect();
-    let short_last = rh_curves.last().is_some_and(|c| c.arc_length() < config.limits.min_length);
+    let short_last = rh_curves
+        .last()
+        .is_some_and(|c| c.arc_length() < config.limits.min_length);
     let n = rh_curves.len();
     let settings = ScpSettings {
         max_iterations: 200,

@@ -56,7 +56,11 @@ pub fn energy_density_derivatives(aircraft: &Aircraft, s: f64, duration: f64) ->
     let f0 = h(s);
     let fp = h(s + step);
     let fm = h((s - step).max(1e-9));
-    (f0, (fp - fm) / (2.0 * step), (fp - 2.0 * f0 + fm) / (step * step))
+    (
+        f0,
+        (fp - fm) / (2.0 * step),
+        (fp - 2.0 * f0 + fm) / (step * step),
+    )
 }
 
 /// What a window's objective needs beyond its segments.
@@ -95,7 +99,11 @@ mod tests {
     use super::*;
 
     fn straight(len: f64) -> QuadBezier {
-        QuadBezier::new(Vec2::zeros(), Vec2::new(len / 2.0, 0.0), Vec2::new(len, 0.0))
+        QuadBezier::new(
+            Vec2::zeros(),
+            Vec2::new(len / 2.0, 0.0),
+            Vec2::new(len, 0.0),
+        )
     }
 
     #[test]

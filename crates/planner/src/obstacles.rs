@@ -77,7 +77,12 @@ impl Obstacle {
     /// P_k − c(k/2). Every property used for static circles (the convex hull,
     /// de Casteljau subdivision, the exact closest approach) therefore holds in
     /// the obstacle's moving frame: |R(t)| ≥ radius for all t means no contact.
-    pub fn relative_curve(&self, segment: &QuadBezier, start_time: f64, duration: f64) -> QuadBezier {
+    pub fn relative_curve(
+        &self,
+        segment: &QuadBezier,
+        start_time: f64,
+        duration: f64,
+    ) -> QuadBezier {
         let c = |s: f64| self.position(start_time + s * duration);
         QuadBezier::new(
             segment.p[0] - c(0.0),
@@ -101,7 +106,10 @@ impl Obstacle {
         require_finite_point(&format!("{f}.velocity"), &self.velocity)?;
         require_finite(&format!("{f}.radius"), self.radius)?;
         if self.radius <= 0.0 {
-            return Err(invalid(format!("{f}.radius"), format!("must be > 0, got {}", self.radius)));
+            return Err(invalid(
+                format!("{f}.radius"),
+                format!("must be > 0, got {}", self.radius),
+            ));
         }
         Ok(())
     }
@@ -153,7 +161,14 @@ impl ObstacleField {
     /// whose boundary comes within `range` of the position at some moment of
     /// the window's `horizon` seconds (for a static one, at its only place).
     /// Each is inflated by `margin`.
-    pub fn in_view(&self, position: Vec2, time: f64, horizon: f64, range: f64, margin: f64) -> ObstacleField {
+    pub fn in_view(
+        &self,
+        position: Vec2,
+        time: f64,
+        horizon: f64,
+        range: f64,
+        margin: f64,
+    ) -> ObstacleField {
         let mut view = ObstacleField::default();
         for (o, id) in self.obstacles.iter().zip(&self.ids) {
             let rel = o.position(time) - position;

@@ -98,7 +98,10 @@ mod tests {
             for deg in 0..(2 * n) {
                 let got = rule.integrate(|t| t.powi(deg as i32));
                 let want = 1.0 / (deg as f64 + 1.0);
-                assert!((got - want).abs() < 1e-13, "n={n} deg={deg}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() < 1e-13,
+                    "n={n} deg={deg}: {got} vs {want}"
+                );
             }
         }
     }

@@ -126,9 +126,13 @@ impl Scenario {
         while obstacles.len() < n {
             let c = [rng.random_range(5.0..95.0), rng.random_range(5.0..95.0)];
             let r: f64 = rng.random_range(4.0..7.0);
-            let clear = |p: [f64; 2]| ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt() > r + 1.0;
+            let clear =
+                |p: [f64; 2]| ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt() > r + 1.0;
             if clear(start) && clear(goal) {
-                obstacles.push(StaticObstacleDoc { center: c, radius: r });
+                obstacles.push(StaticObstacleDoc {
+                    center: c,
+                    radius: r,
+                });
             }
         }
         Scenario {
@@ -145,7 +149,11 @@ impl Scenario {
     /// the authors' code (`code_velocities`), which sweeps them across the
     /// path. The one static obstacle the paper mentions stands off the path.
     pub fn figure_9(code_velocities: bool) -> Scenario {
-        let vel = if code_velocities { [-6.25, 6.25] } else { [-6.25, -6.25] };
+        let vel = if code_velocities {
+            [-6.25, 6.25]
+        } else {
+            [-6.25, -6.25]
+        };
         let dynamic_obstacles = [[75.0, 25.0], [95.0, 25.0], [75.0, 5.0]]
             .into_iter()
             .map(|c| DynamicObstacleDoc {
@@ -155,7 +163,10 @@ impl Scenario {
             })
             .collect();
         Scenario {
-            name: Some(format!("figure-9-{}", if code_velocities { "code" } else { "paper" })),
+            name: Some(format!(
+                "figure-9-{}",
+                if code_velocities { "code" } else { "paper" }
+            )),
             static_obstacles: vec![StaticObstacleDoc {
                 center: [10.0, 90.0],
                 radius: 4.0,
@@ -170,7 +181,10 @@ impl Scenario {
     pub fn figure_10(code_velocities: bool) -> Scenario {
         let s = if code_velocities { 5.0 } else { 4.0 };
         Scenario {
-            name: Some(format!("figure-10-{}", if code_velocities { "code" } else { "paper" })),
+            name: Some(format!(
+                "figure-10-{}",
+                if code_velocities { "code" } else { "paper" }
+            )),
             static_obstacles: vec![StaticObstacleDoc {
                 center: [10.0, 90.0],
                 radius: 4.0,

@@ -16,7 +16,9 @@ use crate::objectives::{energy_density_derivatives, CostContext, Objective};
 use crate::obstacles::Obstacle;
 use crate::quadrature::{self, Rule};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use std::time::Instant;
 
 /// Tuning of the SCP loop. The margins keep a linearised optimum inside the
@@ -34,9 +36,9 @@ pub struct ScpSettings {
     /// Exact-penalty weight on constraint violation (objective units per
     /// metre of violation, or per unit of relative curvature excess).
     pub penalty: f64,
-    /// Obstacle pairs whose hull is farther than min(1.5Δ + 1, cap) from the
-    /// circle stay out of the subproblem and are judged exactly instead.
-    pub screen_cap: f64,
+    /// Obstacle pairs whose hull is farther than √2·Δ + buffer from the circle
+    /// stay out of the subproblem (and are still judged exactly in the merit).
+    pub screen_buffer: f64,
     pub radius_margin: f64,
     pub length_margin: f64,
     pub turn_margin_relative: f64,
@@ -50,15 +52,15 @@ impl Default for ScpSettings {
             subcurves: 4,
             quadrature_nodes: 5,
             max_iterations: 30,
-            initial_trust_radius: 3.0,
-            max_trust_radius: 5.0,
+            initial_trust_radius: 2.0,
+            max_trust_radius: 2.0,
             min_trust_radius: 1e-4,
             penalty: 100.0,
-            screen_cap: 8.0,
+            screen_buffer: 0.5,
             radius_margin: 1e-5,
             length_margin: 1e-6,
             turn_margin_relative: 2e-5,
-            tolerance: 1e-6,
+            tolerance: 1e-4,
         }
     }
 }
@@ -90,6 +92,10 @@ pub struct ScpStats {
     pub rejected_steps: usize,
     pub solver_failures: usize,
     pub max_rows: usize,
+    /// Time inside Clarabel, ms.
+    pub solver_ms: f64,
+    /// Interior-point iterations summed over solves.
+    pub ipm_iterations: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -270,7 +276,11 @@ fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
         let (a, b) = (p[i], p[(i + 1) % 3]);
         let d = b - a;
         let dd = d.norm_squared();
-        let t = if dd > 0.0 { (-a.dot(&d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+        let t = if dd > 0.0 {
+            (-a.dot(&d) / dd).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let q = a + d * t;
         if q.norm_squared() < best.norm_squared() {
             best = q;
@@ -321,8 +331,10 @@ struct Linearization {
     length_correction: Vec<f64>,
     /// (ℓ(z̄), ∇ℓ over z) per segment.
     length_tangent: Vec<(f64, Vec<f64>)>,
-    /// (r·κ_max(z̄) − 1, gradient over z) per segment, when worth a row.
-    curvature: Vec<Option<(f64, Vec<f64>)>>,
+    /// (r·κ(z̄) − 1, gradient over z) per segment, at a few parameters.
+    curvature: Vec<Vec<(f64, Vec<f64>)>>,
+    /// The direction ū of each segment's curvature restriction.
+    curvature_dirs: Vec<Option<Vec2>>,
     /// (min_t |B'|(z̄), gradient) per segment, for the instantaneous floor.
     slowest: Vec<Option<(f64, Vec<f64>)>>,
     /// Energy model per segment and node: (ū, s̄, h, h', H).
@@ -384,11 +396,9 @@ fn derivative_weights(t: f64) -> [f64; 3] {
 fn length_gradient(c: &QuadBezier) -> (f64, [Vec2; 3]) {
     let rule = quadrature::accurate();
     let mut g = [Vec2::zeros(); 3];
-    let mut len = 0.0;
     for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
         let d = c.derivative(t);
         let n = d.norm();
-        len += w * n;
         if n > 0.0 {
             let u = d / n;
             for (gl, dw) in g.iter_mut().zip(derivative_weights(t)) {
@@ -396,28 +406,58 @@ fn length_gradient(c: &QuadBezier) -> (f64, [Vec2; 3]) {
             }
         }
     }
-    (len, g)
+    (c.arc_length(), g)
 }
 
-/// r·κ_max − 1 and its gradient over (P0, P1, P2), by the envelope theorem
-/// at the slowest parameter.
-fn curvature_gradient(c: &QuadBezier, r: f64) -> (f64, [Vec2; 3]) {
+/// The direction ū of the curvature restriction, the slowest point's
+/// direction, and ρ̄ = min(ū·a, ū·b) ≤ min_t |w(t)|.
+fn curvature_direction(c: &QuadBezier) -> (Vec2, f64) {
     let (a, b) = c.legs();
     let t = c.slowest_parameter();
     let w = (1.0 - t) * a + t * b;
-    let wn = w.norm().max(1e-9);
+    let u = if w.norm() > 1e-9 {
+        w / w.norm()
+    } else {
+        (a + b) / (a + b).norm().max(1e-12)
+    };
+    (u, u.dot(&a).min(u.dot(&b)))
+}
+
+/// The curvature bound the restriction certifies: since ū·w(t) is a convex
+/// combination of ū·a and ū·b, min_t |w(t)| ≥ ρ = min(ū·a, ū·b), so
+/// κ_max ≤ |a×b| / (2ρ³). Infinite when ρ ≤ 0.
+fn restricted_curvature(c: &QuadBezier, u: Vec2) -> f64 {
+    let (a, b) = c.legs();
+    let rho = u.dot(&a).min(u.dot(&b));
+    if rho <= 1e-9 {
+        return f64::INFINITY;
+    }
+    cross(&a, &b).abs() / (2.0 * rho.powi(3))
+}
+
+/// Rows of the curvature restriction r |a×b| ≤ 2ρ³ linearised at the
+/// current curve, dimensionless (divided by 2ρ̄³), one per sign of a×b and
+/// per leg. The cube is convex, so its tangent under-estimates it and that
+/// side is conservative; only the bilinear a×b is approximated.
+fn curvature_rows(c: &QuadBezier, r: f64, u: Vec2, rho: f64) -> Vec<(f64, [Vec2; 3])> {
+    let (a, b) = c.legs();
+    let scale = 0.5 * (a.norm() + b.norm());
+    let rho = rho.max(0.1 * scale).max(1e-6);
     let cr = cross(&a, &b);
-    let sgn = cr.signum();
-    let kappa = cr.abs() / (2.0 * wn.powi(3));
-    let u = w / wn;
-    // ∂|a×b|/∂a = sgn (b_y, −b_x), ∂|a×b|/∂b = sgn (−a_y, a_x)
-    let dca = Vec2::new(b.y, -b.x) * sgn;
-    let dcb = Vec2::new(-a.y, a.x) * sgn;
-    let k1 = 1.0 / (2.0 * wn.powi(3));
-    let k2 = 3.0 * cr.abs() / (2.0 * wn.powi(4));
-    let ga = (dca * k1 - u * ((1.0 - t) * k2)) * r;
-    let gb = (dcb * k1 - u * (t * k2)) * r;
-    (r * kappa - 1.0, [-ga, ga - gb, gb])
+    let k = r / (2.0 * rho.powi(3));
+    // ∂(a×b)/∂a = (b_y, −b_x), ∂(a×b)/∂b = (−a_y, a_x)
+    let dca = Vec2::new(b.y, -b.x);
+    let dcb = Vec2::new(-a.y, a.x);
+    let mut out = Vec::with_capacity(4);
+    for sign in [1.0, -1.0] {
+        for (leg, is_a) in [(a, true), (b, false)] {
+            let value = k * sign * cr - 3.0 * (u.dot(&leg) - rho) / rho - 1.0;
+            let ga = dca * (k * sign) - if is_a { u * (3.0 / rho) } else { Vec2::zeros() };
+            let gb = dcb * (k * sign) - if is_a { Vec2::zeros() } else { u * (3.0 / rho) };
+            out.push((value, [-ga, ga - gb, gb]));
+        }
+    }
+    out
 }
 
 impl Chain {
@@ -476,8 +516,11 @@ impl<'p, 'a> Solver<'p, 'a> {
         )
     }
 
+    /// Pairs farther than this cannot be reached by any step inside the
+    /// trust region (see the trust-region rows), so leaving them out of the
+    /// subproblem loses nothing.
     fn screen_radius(&self, trust: f64) -> f64 {
-        (1.5 * trust + 1.0).min(self.problem.settings.screen_cap)
+        std::f64::consts::SQRT_2 * trust + self.problem.settings.screen_buffer
     }
 
     fn linearize(&self, z: &[f64], curves: &[QuadBezier], trust: f64) -> Linearization {
@@ -493,7 +536,11 @@ impl<'p, 'a> Solver<'p, 'a> {
             for (j, o) in p.obstacles.iter().enumerate() {
                 let radius = o.radius + p.settings.radius_margin;
                 let rel = o.relative_curve(c, t0, dt);
-                let centres = [o.position(t0), o.position(t0 + 0.5 * dt), o.position(t0 + dt)];
+                let centres = [
+                    o.position(t0),
+                    o.position(t0 + 0.5 * dt),
+                    o.position(t0 + dt),
+                ];
                 for s in 0..k {
                     let (u0, u1) = (s as f64 / k as f64, (s + 1) as f64 / k as f64);
                     let sub = rel.sub_curve(u0, u1);
@@ -521,7 +568,8 @@ impl<'p, 'a> Solver<'p, 'a> {
                         }
                     };
                     let weights = sub_curve_weights(u0, u1);
-                    let offsets = weights.map(|w| centres[0] * w[0] + centres[1] * w[1] + centres[2] * w[2]);
+                    let offsets =
+                        weights.map(|w| centres[0] * w[0] + centres[1] * w[1] + centres[2] * w[2]);
                     hulls.push(HullRows {
                         segment: i,
                         weights,
@@ -535,6 +583,7 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mut length_correction = Vec::new();
         let mut length_tangent = Vec::new();
         let mut curvature = Vec::new();
+        let mut curvature_dirs = Vec::new();
         let mut slowest = Vec::new();
         let mut energy = Vec::new();
         for (i, c) in curves.iter().enumerate() {
@@ -542,14 +591,17 @@ impl<'p, 'a> Solver<'p, 'a> {
             let model: f64 = self.rule.integrate(|t| c.derivative(t).norm());
             length_correction.push(len - model);
             length_tangent.push((len, self.chain.pull_back(i, &g)));
-            curvature.push(if r_turn > 0.0 {
-                let (v, g) = curvature_gradient(c, r_turn);
-                // A nearly straight segment is far from the limit; a row there
-                // would only carry a meaningless direction.
-                (v > -0.7).then(|| (v, self.chain.pull_back(i, &g)))
-            } else {
-                None
-            });
+            let mut rows = Vec::new();
+            let mut direction = None;
+            if r_turn > 0.0 {
+                let (u, rho) = curvature_direction(c);
+                direction = Some(u);
+                for g in curvature_rows(c, r_turn, u, rho) {
+                    rows.push((g.0, self.chain.pull_back(i, &g.1)));
+                }
+            }
+            curvature_dirs.push(direction);
+            curvature.push(rows);
             slowest.push(if p.limits.instantaneous_speed_limits {
                 let t = c.slowest_parameter();
                 let d = c.derivative(t);
@@ -587,6 +639,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             length_correction,
             length_tangent,
             curvature,
+            curvature_dirs,
             slowest,
             energy,
         }
@@ -605,17 +658,26 @@ impl<'p, 'a> Solver<'p, 'a> {
         let model_len: Vec<f64> = curves
             .iter()
             .enumerate()
-            .map(|(i, c)| self.rule.integrate(|t| c.derivative(t).norm()) + lin.length_correction[i])
+            .map(|(i, c)| {
+                self.rule.integrate(|t| c.derivative(t).norm()) + lin.length_correction[i]
+            })
             .collect();
         let to_go = (p.goal - curves.last().map(|c| c.p[2]).unwrap_or(p.start)).norm();
         match p.cost.objective {
             Objective::Length => f += model_len.iter().sum::<f64>() + to_go,
             Objective::Time => {
-                f += to_go / p.limits.max_speed() + self.problem.time_length_weight() * model_len.iter().sum::<f64>()
+                f += to_go / p.limits.max_speed()
+                    + self.problem.time_length_weight() * model_len.iter().sum::<f64>()
             }
             Objective::Energy => {
                 for (i, c) in curves.iter().enumerate() {
-                    for ((&t, &w), &(u, s, h, h1, h2)) in self.rule.nodes.iter().zip(&self.rule.weights).zip(&lin.energy[i]) {
+                    for ((&t, &w), &(u, s, h, h1, h2)) in self
+                        .rule
+                        .nodes
+                        .iter()
+                        .zip(&self.rule.weights)
+                        .zip(&lin.energy[i])
+                    {
                         let d = u.dot(&c.derivative(t)) - s;
                         f += w * (h + h1 * d + 0.5 * h2 * d * d);
                     }
@@ -630,9 +692,10 @@ impl<'p, 'a> Solver<'p, 'a> {
                 let (l0, g) = &lin.length_tangent[i];
                 viol += (lmin - (l0 + lin_at(g))).max(0.0);
             }
-            if let Some((v, g)) = &lin.curvature[i] {
-                viol += (v + lin_at(g)).max(0.0);
-            }
+            viol += lin.curvature[i]
+                .iter()
+                .map(|(v, g)| (v + lin_at(g)).max(0.0))
+                .fold(0.0, f64::max);
             viol += self.speed_violation_model(lin, i, curves, &lin_at);
         }
         for h in &lin.hulls {
@@ -642,7 +705,13 @@ impl<'p, 'a> Solver<'p, 'a> {
         f / scale + mu * viol
     }
 
-    fn speed_violation_model(&self, lin: &Linearization, i: usize, curves: &[QuadBezier], lin_at: &dyn Fn(&[f64]) -> f64) -> f64 {
+    fn speed_violation_model(
+        &self,
+        lin: &Linearization,
+        i: usize,
+        curves: &[QuadBezier],
+        lin_at: &dyn Fn(&[f64]) -> f64,
+    ) -> f64 {
         let p = self.problem;
         if !p.limits.instantaneous_speed_limits {
             return 0.0;
@@ -650,7 +719,8 @@ impl<'p, 'a> Solver<'p, 'a> {
         let dt = p.limits.segment_time;
         let c = &curves[i];
         let vmax = p.limits.max_length - p.settings.length_margin;
-        let mut v = (c.derivative(0.0).norm() - vmax).max(0.0) + (c.derivative(1.0).norm() - vmax).max(0.0);
+        let mut v =
+            (c.derivative(0.0).norm() - vmax).max(0.0) + (c.derivative(1.0).norm() - vmax).max(0.0);
         let short_ok = p.short_last && i + 1 == curves.len();
         if let (Some((s0, g)), false) = (&lin.slowest[i], short_ok) {
             v += (p.limits.min_speed() * dt + p.settings.length_margin - (s0 + lin_at(g))).max(0.0);
@@ -666,7 +736,9 @@ impl<'p, 'a> Solver<'p, 'a> {
             .map(|s| {
                 let o = &p.obstacles[s.obstacle];
                 let t0 = p.start_time + s.segment as f64 * dt;
-                let sub = o.relative_curve(&curves[s.segment], t0, dt).sub_curve(s.u0, s.u1);
+                let sub = o
+                    .relative_curve(&curves[s.segment], t0, dt)
+                    .sub_curve(s.u0, s.u1);
                 (o.radius + p.settings.radius_margin - sub.closest_to_origin().0).max(0.0)
             })
             .sum()
@@ -691,12 +763,13 @@ impl<'p, 'a> Solver<'p, 'a> {
             if !short_ok {
                 viol += (lmin - len).max(0.0);
             }
-            if r_turn > 0.0 {
-                viol += (r_turn * c.max_curvature().min(1e3) - 1.0).max(0.0);
+            if let Some(u) = lin.curvature_dirs[i] {
+                viol += (restricted_curvature(c, u) * r_turn - 1.0).clamp(0.0, 1e3);
             }
             if p.limits.instantaneous_speed_limits {
                 let vmax = p.limits.max_length - p.settings.length_margin;
-                viol += (c.derivative(0.0).norm() - vmax).max(0.0) + (c.derivative(1.0).norm() - vmax).max(0.0);
+                viol += (c.derivative(0.0).norm() - vmax).max(0.0)
+                    + (c.derivative(1.0).norm() - vmax).max(0.0);
                 if !short_ok {
                     let slow = c.derivative(c.slowest_parameter()).norm();
                     viol += (p.limits.min_speed() * dt + p.settings.length_margin - slow).max(0.0);
@@ -715,7 +788,12 @@ impl<'p, 'a> Solver<'p, 'a> {
     }
 
     /// Assemble and solve the convex subproblem; returns the new z.
-    fn solve_subproblem(&mut self, lin: &Linearization, curves: &[QuadBezier], trust: f64) -> Option<Vec<f64>> {
+    fn solve_subproblem(
+        &mut self,
+        lin: &Linearization,
+        curves: &[QuadBezier],
+        trust: f64,
+    ) -> Option<Vec<f64>> {
         let p = self.problem;
         let nz = 2 * self.chain.nv;
         let nseg = curves.len();
@@ -726,7 +804,11 @@ impl<'p, 'a> Solver<'p, 'a> {
         let dt = p.limits.segment_time;
         // Variable layout: z | s (speed epigraphs) | ℓ_f | slacks.
         let s_base = nz;
-        let lf = if p.terminal { None } else { Some(s_base + nseg * g) };
+        let lf = if p.terminal {
+            None
+        } else {
+            Some(s_base + nseg * g)
+        };
         let mut next_var = s_base + nseg * g + lf.is_some() as usize;
         let mut slack = || {
             next_var += 1;
@@ -737,23 +819,56 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mut pm: Vec<(usize, usize, f64)> = Vec::new();
         let mut slacks = Vec::new();
 
-        // Trust region on z (∞-norm).
-        for j in 0..nz {
-            rows.leq([(j, 1.0)], lin.z_bar[j] + trust);
-            rows.leq([(j, -1.0)], -lin.z_bar[j] + trust);
+        // Trust region on every control point that moves (∞-norm), so that
+        // each hull vertex, a convex combination of them, moves at most √2·Δ
+        // and screening by distance is exact.
+        for (i, c) in curves.iter().enumerate() {
+            for l in 1..3 {
+                let pt = &self.chain.points[i][l];
+                if pt.alpha.iter().all(|a| *a == 0.0) {
+                    continue;
+                }
+                for (axis, now) in [(0usize, c.p[l].x), (1, c.p[l].y)] {
+                    let coeffs: Vec<(usize, f64)> = pt
+                        .alpha
+                        .iter()
+                        .enumerate()
+                        .map(|(k, a)| (2 * k + axis, *a))
+                        .collect();
+                    let off = if axis == 0 { pt.offset.x } else { pt.offset.y };
+                    rows.leq(coeffs.iter().copied(), now - off + trust);
+                    rows.leq(coeffs.iter().map(|(j, a)| (*j, -a)), -(now - off) + trust);
+                }
+            }
         }
         // Speed epigraphs s_ik ≥ |B'_i(t_k)| and the length upper bound.
         for i in 0..nseg {
             for (k, &t) in self.rule.nodes.iter().enumerate() {
                 let d = self.chain.combo(i, derivative_weights(t));
                 let sv = s_base + i * g + k;
-                let rx: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m, -a)).collect();
-                let ry: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m + 1, -a)).collect();
-                rows.soc(vec![(vec![(sv, -1.0)], 0.0), (rx, d.offset.x), (ry, d.offset.y)]);
+                let rx: Vec<(usize, f64)> = d
+                    .alpha
+                    .iter()
+                    .enumerate()
+                    .map(|(m, a)| (2 * m, -a))
+                    .collect();
+                let ry: Vec<(usize, f64)> = d
+                    .alpha
+                    .iter()
+                    .enumerate()
+                    .map(|(m, a)| (2 * m + 1, -a))
+                    .collect();
+                rows.soc(vec![
+                    (vec![(sv, -1.0)], 0.0),
+                    (rx, d.offset.x),
+                    (ry, d.offset.y),
+                ]);
             }
             let sl = slack();
             slacks.push(sl);
-            let mut coeffs: Vec<(usize, f64)> = (0..g).map(|k| (s_base + i * g + k, self.rule.weights[k])).collect();
+            let mut coeffs: Vec<(usize, f64)> = (0..g)
+                .map(|k| (s_base + i * g + k, self.rule.weights[k]))
+                .collect();
             coeffs.push((sl, -1.0));
             rows.leq(coeffs, lmax - lin.length_correction[i]);
             // ℓ ≥ ℓ_min by the tangent of the convex arc length (conservative).
@@ -762,15 +877,19 @@ impl<'p, 'a> Solver<'p, 'a> {
                 let sl = slack();
                 slacks.push(sl);
                 let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
-                let mut c: Vec<(usize, f64)> = gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
+                let mut c: Vec<(usize, f64)> =
+                    gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
                 c.push((sl, -1.0));
                 rows.leq(c, l0 - gz - lmin);
             }
-            if let Some((v, gr)) = &lin.curvature[i] {
-                let sl = slack();
-                slacks.push(sl);
+            if !lin.curvature[i].is_empty() {
+                slacks.push(slack());
+            }
+            for (v, gr) in &lin.curvature[i] {
+                let sl = *slacks.last().unwrap_or(&0);
                 let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
-                let mut c: Vec<(usize, f64)> = gr.iter().enumerate().map(|(j, v)| (j, *v)).collect();
+                let mut c: Vec<(usize, f64)> =
+                    gr.iter().enumerate().map(|(j, v)| (j, *v)).collect();
                 c.push((sl, -1.0));
                 rows.leq(c, -v + gz);
             }
@@ -780,17 +899,35 @@ impl<'p, 'a> Solver<'p, 'a> {
                     let d = self.chain.combo(i, derivative_weights(t));
                     let sl = slack();
                     slacks.push(sl);
-                    let rx: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m, -a)).collect();
-                    let ry: Vec<(usize, f64)> = d.alpha.iter().enumerate().map(|(m, a)| (2 * m + 1, -a)).collect();
-                    rows.soc(vec![(vec![(sl, -1.0)], vmax), (rx, d.offset.x), (ry, d.offset.y)]);
+                    let rx: Vec<(usize, f64)> = d
+                        .alpha
+                        .iter()
+                        .enumerate()
+                        .map(|(m, a)| (2 * m, -a))
+                        .collect();
+                    let ry: Vec<(usize, f64)> = d
+                        .alpha
+                        .iter()
+                        .enumerate()
+                        .map(|(m, a)| (2 * m + 1, -a))
+                        .collect();
+                    rows.soc(vec![
+                        (vec![(sl, -1.0)], vmax),
+                        (rx, d.offset.x),
+                        (ry, d.offset.y),
+                    ]);
                 }
                 if let (Some((s0, gr)), false) = (&lin.slowest[i], p.short_last && i + 1 == nseg) {
                     let sl = slack();
                     slacks.push(sl);
                     let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
-                    let mut c: Vec<(usize, f64)> = gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
+                    let mut c: Vec<(usize, f64)> =
+                        gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
                     c.push((sl, -1.0));
-                    rows.leq(c, s0 - gz - p.limits.min_speed() * dt - p.settings.length_margin);
+                    rows.leq(
+                        c,
+                        s0 - gz - p.limits.min_speed() * dt - p.settings.length_margin,
+                    );
                 }
             }
         }
@@ -800,7 +937,8 @@ impl<'p, 'a> Solver<'p, 'a> {
             slacks.push(sl);
             for l in 0..3 {
                 let q_l = self.chain.combo(h.segment, h.weights[l]);
-                let mut c: Vec<(usize, f64)> = dot_coeffs(&q_l, &h.normal).map(|(j, v)| (j, -v)).collect();
+                let mut c: Vec<(usize, f64)> =
+                    dot_coeffs(&q_l, &h.normal).map(|(j, v)| (j, -v)).collect();
                 c.push((sl, -1.0));
                 rows.leq(c, h.normal.dot(&(q_l.offset - h.offsets[l])) - h.radius);
             }
@@ -808,8 +946,18 @@ impl<'p, 'a> Solver<'p, 'a> {
         // ℓ_f ≥ |goal − P2_m|.
         if let Some(lfv) = lf {
             let end = &self.chain.points[nseg - 1][2];
-            let rx: Vec<(usize, f64)> = end.alpha.iter().enumerate().map(|(m, a)| (2 * m, *a)).collect();
-            let ry: Vec<(usize, f64)> = end.alpha.iter().enumerate().map(|(m, a)| (2 * m + 1, *a)).collect();
+            let rx: Vec<(usize, f64)> = end
+                .alpha
+                .iter()
+                .enumerate()
+                .map(|(m, a)| (2 * m, *a))
+                .collect();
+            let ry: Vec<(usize, f64)> = end
+                .alpha
+                .iter()
+                .enumerate()
+                .map(|(m, a)| (2 * m + 1, *a))
+                .collect();
             rows.soc(vec![
                 (vec![(lfv, -1.0)], 0.0),
                 (rx, p.goal.x - end.offset.x),
@@ -835,7 +983,10 @@ impl<'p, 'a> Solver<'p, 'a> {
         if length_weight > 0.0 {
             for i in 0..nseg {
                 for k in 0..g {
-                    q.push((s_base + i * g + k, length_weight * self.rule.weights[k] / scale));
+                    q.push((
+                        s_base + i * g + k,
+                        length_weight * self.rule.weights[k] / scale,
+                    ));
                 }
             }
         }
@@ -849,7 +1000,8 @@ impl<'p, 'a> Solver<'p, 'a> {
                     let w = self.rule.weights[k] / scale;
                     let d = self.chain.combo(i, derivative_weights(t));
                     // δ = u·B'(z) − s̄ = a·z + β
-                    let a: Vec<(usize, f64)> = dot_coeffs(&d, &u).filter(|(_, v)| *v != 0.0).collect();
+                    let a: Vec<(usize, f64)> =
+                        dot_coeffs(&d, &u).filter(|(_, v)| *v != 0.0).collect();
                     let beta = u.dot(&d.offset) - s;
                     for &(j, aj) in &a {
                         q.push((j, w * (h1 + h2 * beta) * aj));
@@ -866,12 +1018,14 @@ impl<'p, 'a> Solver<'p, 'a> {
         for (j, v) in q {
             qv[j] += v;
         }
-        let (pi, pj, pv): (Vec<_>, Vec<_>, Vec<_>) = pm.into_iter().fold((vec![], vec![], vec![]), |mut acc, (a, b, v)| {
-            acc.0.push(a);
-            acc.1.push(b);
-            acc.2.push(v);
-            acc
-        });
+        let (pi, pj, pv): (Vec<_>, Vec<_>, Vec<_>) =
+            pm.into_iter()
+                .fold((vec![], vec![], vec![]), |mut acc, (a, b, v)| {
+                    acc.0.push(a);
+                    acc.1.push(b);
+                    acc.2.push(v);
+                    acc
+                });
         let pmat = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
         let amat = CscMatrix::new_from_triplets(rows.n, nx, rows.i, rows.j, rows.v);
         self.stats.max_rows = self.stats.max_rows.max(rows.n);
@@ -882,7 +1036,8 @@ impl<'p, 'a> Solver<'p, 'a> {
             .build()
             .ok()?;
         self.stats.solves += 1;
-        let mut solver = match DefaultSolver::new(&pmat, &qv, &amat, &rows.b, &rows.cones, settings) {
+        let mut solver = match DefaultSolver::new(&pmat, &qv, &amat, &rows.b, &rows.cones, settings)
+        {
             Ok(s) => s,
             Err(_) => {
                 self.stats.solver_failures += 1;
@@ -890,8 +1045,12 @@ impl<'p, 'a> Solver<'p, 'a> {
             }
         };
         solver.solve();
+        self.stats.solver_ms += solver.solution.solve_time * 1e3;
+        self.stats.ipm_iterations += solver.solution.iterations as usize;
         match solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => Some(solver.solution.x[..nz].to_vec()),
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                Some(solver.solution.x[..nz].to_vec())
+            }
             _ => {
                 self.stats.solver_failures += 1;
                 None
@@ -930,7 +1089,31 @@ impl<'p, 'a> Solver<'p, 'a> {
             }
             let actual = self.true_merit(&lin, &curves) - self.true_merit(&lin, &new_curves);
             let ratio = actual / predicted;
-            let step = z.iter().zip(&z_new).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let step = z
+                .iter()
+                .zip(&z_new)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if std::env::var_os("UAVPLAN_TRACE").is_some() && actual < -1.0 {
+                for c in &new_curves {
+                    eprintln!(
+                        "   len={:.4} rk={:.4} ",
+                        c.arc_length(),
+                        c.max_curvature() * p.limits.min_turn_radius
+                    );
+                }
+                eprintln!(
+                    "   hull viol={:.4} screened={:.4}",
+                    lin.hulls
+                        .iter()
+                        .map(|h| h.violation(&new_curves))
+                        .sum::<f64>(),
+                    self.screened_out_violation(&lin, &new_curves)
+                );
+            }
+            if std::env::var_os("UAVPLAN_TRACE").is_some() {
+                eprintln!("it trust={trust:.4} pred={predicted:.3e} act={actual:.3e} ratio={ratio:.3} step={step:.4} hulls={} merit={:.5}", lin.hulls.len(), self.true_merit(&lin, &curves));
+            }
             if ratio >= 0.1 {
                 z = z_new;
                 curves = new_curves;
@@ -944,7 +1127,7 @@ impl<'p, 'a> Solver<'p, 'a> {
                 }
             } else {
                 self.stats.rejected_steps += 1;
-                trust = 0.25 * step.min(trust);
+                trust = 0.4 * step.min(trust);
             }
             if trust < s.min_trust_radius {
                 break;
@@ -958,5 +1141,67 @@ impl<'p, 'a> Solver<'p, 'a> {
             verdict,
             stats: self.stats,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn perturbed(c: &QuadBezier, l: usize, axis: usize, h: f64) -> QuadBezier {
+        let mut d = *c;
+        d.p[l][axis] += h;
+        d
+    }
+
+    proptest! {
+        /// The arc-length gradient agrees with finite differences, and the
+        /// curvature restriction is conservative and linearised correctly.
+        #[test]
+        fn length_gradient_and_curvature_rows_are_right(
+            px in proptest::collection::vec(-10.0..10.0f64, 6),
+        ) {
+            let c = QuadBezier::new(Vec2::new(px[0], px[1]), Vec2::new(px[2], px[3]), Vec2::new(px[4], px[5]));
+            prop_assume!(c.max_curvature() < 0.5);
+            let (len, g) = length_gradient(&c);
+            prop_assert!((len - c.arc_length()).abs() < 1e-9);
+            let (u, rho) = curvature_direction(&c);
+            prop_assume!(rho > 0.5);
+            // Conservative: the certified bound is never below the truth.
+            prop_assert!(restricted_curvature(&c, u) >= c.max_curvature() * (1.0 - 1e-12));
+            let rows = curvature_rows(&c, 5.0, u, rho);
+            let worst = rows.iter().map(|r| r.0).fold(f64::MIN, f64::max);
+            prop_assert!((worst - (5.0 * restricted_curvature(&c, u) - 1.0)).abs() < 1e-9);
+            let h = 1e-6;
+            for l in 0..3 {
+                for axis in 0..2 {
+                    let (up, down) = (perturbed(&c, l, axis, h), perturbed(&c, l, axis, -h));
+                    let fd = (up.arc_length() - down.arc_length()) / (2.0 * h);
+                    prop_assert!((fd - g[l][axis]).abs() < 1e-5 * (1.0 + fd.abs()));
+                    // Each row is affine in the legs except the a×b term,
+                    // whose directional derivative it reproduces.
+                    let ru = curvature_rows(&up, 5.0, u, rho);
+                    let rd = curvature_rows(&down, 5.0, u, rho);
+                    for k in 0..4 {
+                        let fk = (ru[k].0 - rd[k].0) / (2.0 * h);
+                        prop_assert!((fk - rows[k].1[l][axis]).abs() < 1e-4 * (1.0 + fk.abs()));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn triangle_distance_is_zero_inside_and_exact_outside() {
+        let tri = [
+            Vec2::new(-1.0, -1.0),
+            Vec2::new(2.0, -1.0),
+            Vec2::new(-1.0, 2.0),
+        ];
+        assert_eq!(triangle_closest_to_origin(&tri), Vec2::zeros());
+        let far = tri.map(|p| p + Vec2::new(5.0, 0.0));
+        let q = triangle_closest_to_origin(&far);
+        assert!((q - Vec2::new(4.0, 0.0)).norm() < 1e-12);
     }
 }
