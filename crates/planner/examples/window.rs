@@ -15,7 +15,7 @@ fn main() {
         goal: m.goal,
         field: &m.field,
         config: &m.config,
-        previous: None,
+        warm_start: None,
         deadline: None,
     };
     let plan = plan_window(&req).unwrap();

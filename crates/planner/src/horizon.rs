@@ -207,8 +207,10 @@ pub struct WindowRequest<'a> {
     pub goal: Vec2,
     pub field: &'a ObstacleField,
     pub config: &'a PlannerConfig,
-    /// The previous window's segments (the first of them just flown).
-    pub previous: Option<&'a [Segment]>,
+    /// A guess to start from, normally the previous window's look-ahead
+    /// segments (its plan without the segment just flown). Only its end
+    /// points are used, so a stale or inexact guess is harmless.
+    pub warm_start: Option<&'a [Segment]>,
     pub deadline: Option<Instant>,
 }
 
@@ -271,7 +273,7 @@ fn cruise_length(config: &PlannerConfig) -> f64 {
 fn guesses(
     problem: &WindowProblem,
     config: &PlannerConfig,
-    previous: Option<&[Segment]>,
+    warm_start: Option<&[Segment]>,
 ) -> Vec<(StartKind, Vec<f64>)> {
     let goal_dir = angle_of(&(problem.goal - problem.start));
     let l = cruise_length(config);
@@ -280,8 +282,9 @@ fn guesses(
     let m = problem.segments as f64;
     let to_goal = |p: Vec2| angle_of(&(problem.goal - p));
     let mut out = Vec::new();
-    if let Some(prev) = previous.filter(|p| p.len() >= 2) {
-        let mut curves: Vec<QuadBezier> = prev[1..].iter().map(|s| s.curve).collect();
+    if let Some(prev) = warm_start.filter(|p| !p.is_empty()) {
+        let mut curves: Vec<QuadBezier> = prev.iter().map(|s| s.curve).collect();
+        curves[0].p[0] = problem.start;
         curves.truncate(problem.segments);
         while curves.len() < problem.segments {
             let last = *curves.last().expect("at least one segment");
@@ -458,7 +461,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 };
                 // Arrival windows are cheap to get right: stop at the first
                 // feasible start for each segment count.
-                let starts = guesses(&problem, config, req.previous);
+                let starts = guesses(&problem, config, req.warm_start);
                 solve(
                     &problem,
                     starts,
@@ -475,7 +478,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         }
     }
     if best.is_none() && !deadline_reached {
-        let starts = guesses(&base, config, req.previous);
+        let starts = guesses(&base, config, req.warm_start);
         solve(
             &base,
             starts,

@@ -3,6 +3,7 @@
 //! convex programming on Clarabel, every returned plan checked exactly.
 
 pub mod aircraft;
+pub mod api;
 pub mod bezier;
 pub mod check;
 pub mod error;
@@ -21,3 +22,6 @@ pub use error::PlanError;
 pub use limits::Limits;
 pub use objectives::Objective;
 pub use obstacles::{Obstacle, ObstacleField, ObstacleId, ObstacleKind};
+
+#[cfg(feature = "python")]
+mod python;

@@ -223,7 +223,7 @@ pub fn plan_mission(
             goal: mission.goal,
             field: &mission.field,
             config,
-            previous: previous.as_deref(),
+            warm_start: previous.as_ref().map(|p| &p[1..]),
             deadline,
         };
         let (segment, arrived) = match plan_window(&req) {

@@ -322,6 +322,9 @@ struct ScreenedOut {
     obstacle: usize,
 }
 
+/// The energy model at one quadrature node: (ū, s̄, h(s̄), h'(s̄), H ≥ 0).
+type EnergyNode = (Vec2, f64, f64, f64, f64);
+
 /// Everything the subproblem and the model merit share at one iterate.
 struct Linearization {
     z_bar: Vec<f64>,
@@ -338,7 +341,7 @@ struct Linearization {
     /// (min_t |B'|(z̄), gradient) per segment, for the instantaneous floor.
     slowest: Vec<Option<(f64, Vec<f64>)>>,
     /// Energy model per segment and node: (ū, s̄, h, h', H).
-    energy: Vec<Vec<(Vec2, f64, f64, f64, f64)>>,
+    energy: Vec<Vec<EnergyNode>>,
 }
 
 /// Sparse rows for Clarabel's `A x + s = b, s ∈ K`.
@@ -1145,6 +1148,7 @@ impl<'p, 'a> Solver<'p, 'a> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use proptest::prelude::*;

@@ -1,0 +1,200 @@
+//! Scenario and property tests: every plan the planner returns passes an
+//! independent dense verifier, on the paper's random fields, its moving
+//! obstacle scenarios and random fields drawn by proptest.
+
+mod common;
+
+use planner::horizon::{plan_window, PlannerConfig, State, WindowRequest};
+use planner::mission::{plan_mission, MissionStatus};
+use planner::scenario::Scenario;
+use planner::{Objective, Obstacle, ObstacleField, PlanError, Vec2};
+use proptest::prelude::*;
+
+fn all_obstacles(s: &Scenario) -> Vec<Obstacle> {
+    s.field().obstacles
+}
+
+fn assert_mission_safe(s: &Scenario) -> MissionStatus {
+    let result = plan_mission(&s.mission(), None).expect("a valid scenario");
+    let short_last = result
+        .segments
+        .last()
+        .is_some_and(|seg| seg.length() < s.limits.min_length);
+    let report = common::verify(&result.segments, &all_obstacles(s), &s.limits, short_last);
+    assert!(
+        report.violations.is_empty(),
+        "{:?}: {:?}",
+        s.name,
+        report.violations
+    );
+    if result.reached_goal() {
+        let end = result.segments.last().expect("segments").curve.p[2];
+        assert!(
+            (end - Vec2::new(s.goal[0], s.goal[1])).norm() < 1e-9,
+            "ends exactly at the goal"
+        );
+    }
+    // Continuity with the start: position, and the velocity when it was given.
+    let first = result.segments.first().expect("at least one segment");
+    assert!((first.curve.p[0] - Vec2::new(s.start[0], s.start[1])).norm() < 1e-12);
+    result.status
+}
+
+#[test]
+fn moving_obstacle_scenarios_arrive_safely_under_every_objective() {
+    for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        for mut s in [
+            Scenario::figure_9(false),
+            Scenario::figure_9(true),
+            Scenario::figure_10(false),
+            Scenario::figure_10(true),
+        ] {
+            s.objective = objective;
+            let status = assert_mission_safe(&s);
+            assert_eq!(
+                status,
+                MissionStatus::ReachedGoal,
+                "{:?} {objective:?}",
+                s.name
+            );
+        }
+    }
+}
+
+#[test]
+fn paper_random_fields_are_never_violated() {
+    // Safety is absolute: every committed segment of every mission passes.
+    // The arrival rate is a quality figure measured by the benchmarks.
+    for seed in 1..=6 {
+        for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+            let mut s = Scenario::paper_random(seed);
+            s.objective = objective;
+            assert_mission_safe(&s);
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_a_typed_error_naming_the_field() {
+    let mut s = Scenario::paper_random(1);
+    s.limits.min_length = 20.0;
+    match plan_mission(&s.mission(), None) {
+        Err(PlanError::InvalidInput { field, .. }) => assert_eq!(field, "limits.min_length"),
+        other => panic!("expected invalid input, got {other:?}"),
+    }
+    let mut s = Scenario::paper_random(1);
+    s.static_obstacles[3].radius = -1.0;
+    match plan_mission(&s.mission(), None) {
+        Err(PlanError::InvalidInput { field, .. }) => {
+            assert_eq!(field, "static_obstacles[3].radius")
+        }
+        other => panic!("expected invalid input, got {other:?}"),
+    }
+    let mut s = Scenario::paper_random(1);
+    s.static_obstacles[0].center = [0.5, 0.5];
+    s.static_obstacles[0].radius = 2.0;
+    match plan_mission(&s.mission(), None) {
+        Err(PlanError::InvalidInput { field, reason }) => {
+            assert_eq!(field, "start");
+            assert!(reason.contains("static_obstacles[0]"), "{reason}");
+        }
+        other => panic!("expected invalid input, got {other:?}"),
+    }
+    let mut s = Scenario::paper_random(1);
+    s.goal = [f64::NAN, 1.0];
+    assert!(matches!(
+        plan_mission(&s.mission(), None),
+        Err(PlanError::InvalidInput { .. })
+    ));
+}
+
+#[test]
+fn a_walled_in_start_is_reported_infeasible_not_flown() {
+    // A ring of circles around the start leaves no way out at ℓ ≥ 10 m.
+    let ring: Vec<Obstacle> = (0..16)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 16.0;
+            Obstacle::fixed(Vec2::new(9.0 * a.cos(), 9.0 * a.sin()), 3.0)
+        })
+        .collect();
+    let field = ObstacleField::new(&ring, &[]);
+    let config = PlannerConfig::default();
+    let req = WindowRequest {
+        state: State {
+            position: Vec2::zeros(),
+            velocity: Some(Vec2::new(12.0, 0.0)),
+            time: 0.0,
+        },
+        goal: Vec2::new(100.0, 100.0),
+        field: &field,
+        config: &config,
+        warm_start: None,
+        deadline: None,
+    };
+    assert!(matches!(
+        plan_window(&req),
+        Err(PlanError::Infeasible { .. })
+    ));
+}
+
+/// Static circles (x, y, r) and moving ones (x, y, r, vx, vy).
+type RandomField = (Vec<(f64, f64, f64)>, Vec<(f64, f64, f64, f64, f64)>);
+
+fn field_strategy() -> impl Strategy<Value = RandomField> {
+    (
+        proptest::collection::vec((10.0..90.0f64, 10.0..90.0f64, 2.0..7.0f64), 0..25),
+        proptest::collection::vec(
+            (
+                20.0..100.0f64,
+                20.0..100.0f64,
+                2.0..6.0f64,
+                -5.0..5.0f64,
+                -5.0..5.0f64,
+            ),
+            0..3,
+        ),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+
+    /// Any window the planner returns on a random field, with static and
+    /// moving circles, passes the dense verifier against what it saw.
+    #[test]
+    fn every_returned_window_passes_the_dense_verifier(
+        (statics, dynamics) in field_strategy(),
+        heading in -3.1..3.1f64, speed in 10.0..15.0f64,
+        objective in prop_oneof![Just(Objective::Length), Just(Objective::Time), Just(Objective::Energy)],
+    ) {
+        let s: Vec<Obstacle> = statics.iter()
+            .map(|&(x, y, r)| Obstacle::fixed(Vec2::new(x, y), r))
+            .filter(|o| o.center.norm() > o.radius + 1.0)
+            .collect();
+        let d: Vec<Obstacle> = dynamics.iter()
+            .map(|&(x, y, r, vx, vy)| Obstacle::moving(Vec2::new(x, y), r, Vec2::new(vx, vy)))
+            .filter(|o| o.center.norm() > o.radius + 1.0)
+            .collect();
+        let field = ObstacleField::new(&s, &d);
+        let config = PlannerConfig { objective, ..PlannerConfig::default() };
+        let req = WindowRequest {
+            state: State { position: Vec2::zeros(), velocity: Some(Vec2::new(heading.cos(), heading.sin()) * speed), time: 0.0 },
+            goal: Vec2::new(100.0, 100.0),
+            field: &field,
+            config: &config,
+            warm_start: None,
+            deadline: None,
+        };
+        match plan_window(&req) {
+            Ok(plan) => {
+                let all: Vec<Obstacle> = field.obstacles.clone();
+                let report = common::verify(&plan.segments, &all, &config.limits, plan.short_last);
+                prop_assert!(report.violations.is_empty(), "{:?}", report.violations);
+                let v0 = plan.segments[0].curve.derivative(0.0);
+                prop_assert!((v0 - Vec2::new(heading.cos(), heading.sin()) * speed).norm() < 1e-9, "C1 with the state");
+            }
+            Err(PlanError::Infeasible { .. }) => {}
+            Err(e) => prop_assert!(false, "unexpected error {e:?}"),
+        }
+    }
+}

@@ -1,0 +1,7 @@
+import sys
+from pathlib import Path
+
+# Put the repository root on sys.path so that ``import bench`` works.
+_ROOT = str(Path(__file__).resolve().parents[1])
+if _ROOT not in sys.path:
+    sys.path.insert(0, _ROOT)
