@@ -19,9 +19,20 @@ fn main() {
         Scenario::figure_10(false),
         Scenario::figure_10(true),
     ]);
+    let policy = match args.get(3).map(String::as_str) {
+        Some("first") => planner::horizon::StartPolicy::FirstFeasible,
+        _ => planner::horizon::StartPolicy::Paper,
+    };
+    let segments: usize = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let (mut reached, mut total) = (0, 0);
     for mut s in scenarios {
         s.objective = objective;
+        s.start_policy = policy;
+        s.segments_per_window = segments;
+        s.field_of_view = args.get(5).and_then(|s| s.parse().ok());
         let result = plan_mission(&s.mission(), None).expect("valid scenario");
+        total += 1;
+        reached += result.reached_goal() as usize;
         let mut times: Vec<f64> = result.windows.iter().map(|w| w.wall_time_ms).collect();
         times.sort_by(|a, b| a.total_cmp(b));
         let median = times.get(times.len() / 2).copied().unwrap_or(0.0);
@@ -41,4 +52,5 @@ fn main() {
             result.reason.unwrap_or_default()
         );
     }
+    println!("reached {reached}/{total}");
 }
