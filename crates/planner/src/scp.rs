@@ -50,7 +50,7 @@ impl Default for ScpSettings {
     fn default() -> Self {
         ScpSettings {
             subcurves: 4,
-            quadrature_nodes: 5,
+            quadrature_nodes: 4,
             max_iterations: 30,
             initial_trust_radius: 2.0,
             max_trust_radius: 2.0,
@@ -934,15 +934,20 @@ impl<'p, 'a> Solver<'p, 'a> {
                 }
             }
         }
-        // Obstacle half-planes, one slack per pair.
+        // Obstacle half-planes. A pair the iterate already satisfies stays
+        // satisfied (the iterate itself is a feasible point of the
+        // subproblem), so only violated pairs need a slack: far fewer
+        // variables once the iterate is clear.
         for h in &lin.hulls {
-            let sl = slack();
-            slacks.push(sl);
+            let sl = (h.violation(curves) > 1e-9).then(&mut slack);
+            if let Some(sl) = sl {
+                slacks.push(sl);
+            }
             for l in 0..3 {
                 let q_l = self.chain.combo(h.segment, h.weights[l]);
                 let mut c: Vec<(usize, f64)> =
                     dot_coeffs(&q_l, &h.normal).map(|(j, v)| (j, -v)).collect();
-                c.push((sl, -1.0));
+                c.extend(sl.map(|sl| (sl, -1.0)));
                 rows.leq(c, h.normal.dot(&(q_l.offset - h.offsets[l])) - h.radius);
             }
         }
@@ -1036,6 +1041,11 @@ impl<'p, 'a> Solver<'p, 'a> {
             .verbose(false)
             .max_iter(60)
             .presolve_enable(false)
+            // The exact check, not the subproblem, certifies the plan, and the
+            // SCP only needs steps good to well under the planning margins.
+            .tol_gap_abs(1e-6)
+            .tol_gap_rel(1e-6)
+            .tol_feas(1e-7)
             .build()
             .ok()?;
         self.stats.solves += 1;

@@ -1,0 +1,50 @@
+//! The bar on the paper's random fields: arrival rate, exact
+//! violations, per-window latency (median, p99) and mission time (median).
+//! `cargo run --release --example bar -- [fields] [policy: paper|first] [m]`
+use planner::check::{check_chain, Tolerance};
+use planner::horizon::StartPolicy;
+use planner::mission::plan_mission;
+use planner::scenario::Scenario;
+use planner::{Objective, QuadBezier};
+
+fn pct(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() as f64 - 1.0) * q).round() as usize]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let fields: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let policy = if args.get(2).map(String::as_str) == Some("first") {
+        StartPolicy::FirstFeasible
+    } else {
+        StartPolicy::Paper
+    };
+    let m: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3);
+    for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        let (mut reached, mut violations) = (0, 0);
+        let mut windows = Vec::new();
+        let mut missions = Vec::new();
+        for seed in 1..=fields {
+            let mut s = Scenario::paper_random(seed);
+            s.objective = objective;
+            s.start_policy = policy;
+            s.segments_per_window = m;
+            let r = plan_mission(&s.mission(), None).expect("valid scenario");
+            reached += r.reached_goal() as usize;
+            let curves: Vec<QuadBezier> = r.segments.iter().map(|x| x.curve).collect();
+            let short = r.segments.last().is_some_and(|x| x.length() < s.limits.min_length);
+            let v = check_chain(&curves, 0.0, &s.limits, &s.field().obstacles, short, &Tolerance::default());
+            violations += v.violations.len();
+            windows.extend(r.windows.iter().map(|w| w.wall_time_ms));
+            missions.push(r.wall_time_ms);
+        }
+        println!(
+            "{:<7} {policy:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms",
+            objective.name(),
+            pct(&mut windows, 0.5),
+            pct(&mut windows, 0.99),
+            pct(&mut missions, 0.5)
+        );
+    }
+}
