@@ -489,9 +489,18 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             &mut deadline_reached,
         );
         if best.is_none() && !deadline_reached {
+            // Many extra starts, each given fewer iterations: a rescue that
+            // needs more is rarely found by a fan guess anyway.
+            let fan = WindowProblem {
+                settings: ScpSettings {
+                    max_iterations: base.settings.max_iterations.min(12),
+                    ..base.settings
+                },
+                ..base.clone()
+            };
             solve(
-                &base,
-                fan_guesses(&base, config),
+                &fan,
+                fan_guesses(&fan, config),
                 true,
                 &mut best,
                 &mut reports,
