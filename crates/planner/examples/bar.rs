@@ -25,6 +25,7 @@ fn main() {
         let (mut reached, mut violations) = (0, 0);
         let mut windows = Vec::new();
         let mut missions = Vec::new();
+        let mut solves = Vec::new();
         for seed in 1..=fields {
             let mut s = Scenario::paper_random(seed);
             s.objective = objective;
@@ -33,18 +34,31 @@ fn main() {
             let r = plan_mission(&s.mission(), None).expect("valid scenario");
             reached += r.reached_goal() as usize;
             let curves: Vec<QuadBezier> = r.segments.iter().map(|x| x.curve).collect();
-            let short = r.segments.last().is_some_and(|x| x.length() < s.limits.min_length);
-            let v = check_chain(&curves, 0.0, &s.limits, &s.field().obstacles, short, &Tolerance::default());
+            let short = r
+                .segments
+                .last()
+                .is_some_and(|x| x.length() < s.limits.min_length);
+            let v = check_chain(
+                &curves,
+                0.0,
+                &s.limits,
+                &s.field().obstacles,
+                short,
+                &Tolerance::default(),
+            );
             violations += v.violations.len();
             windows.extend(r.windows.iter().map(|w| w.wall_time_ms));
             missions.push(r.wall_time_ms);
+            solves.extend(r.windows.iter().map(|w| w.stats.solves as f64));
         }
         println!(
-            "{:<7} {policy:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms",
+            "{:<7} {policy:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms, solves/window median {} mean {:.1}",
             objective.name(),
             pct(&mut windows, 0.5),
             pct(&mut windows, 0.99),
-            pct(&mut missions, 0.5)
+            pct(&mut missions, 0.5),
+            pct(&mut solves, 0.5),
+            solves.iter().sum::<f64>() / solves.len() as f64
         );
     }
 }

@@ -60,7 +60,7 @@ impl Default for ScpSettings {
             radius_margin: 1e-5,
             length_margin: 1e-6,
             turn_margin_relative: 2e-5,
-            tolerance: 1e-4,
+            tolerance: 1e-3,
         }
     }
 }

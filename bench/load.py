@@ -1,0 +1,175 @@
+"""Bounded load test of ``POST /plan`` on loopback (httpx async clients).
+
+Starts ``uavplan serve`` on 127.0.0.1 with ``--workers`` processes (or uses
+``--url``), then for each concurrency level (default 1, 8, 32 clients) sends
+paper-field windows (``paper_random`` seeds 1..10, start window) until
+``--requests`` have been answered or ``--duration`` seconds have passed, and
+reports throughput and p50/p95/p99 latency. Every request has a timeout, and
+the server it started is always stopped.
+
+    python -m bench.load --workers 2 --requests 600 --json load.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from typing import Any
+
+import httpx
+from uavplan import scenarios
+
+
+def window(seed: int) -> dict[str, Any]:
+    doc = scenarios.paper_random(seed)
+    return {
+        "state": {"position": doc["start"], "time": 0.0},
+        "goal": doc["goal"],
+        "static_obstacles": doc["static_obstacles"],
+        "objective": "length",
+    }
+
+
+def percentile(values: list[float], q: float) -> float:
+    if not values:
+        return float("nan")
+    s = sorted(values)
+    k = (len(s) - 1) * q
+    lo = int(k)
+    hi = min(lo + 1, len(s) - 1)
+    return s[lo] + (s[hi] - s[lo]) * (k - lo)
+
+
+async def run_level(
+    url: str, clients: int, total: int, duration: float, bodies: list[bytes], headers: dict[str, str]
+) -> dict[str, Any]:
+    latencies: list[float] = []
+    statuses: dict[str, int] = {}
+    sent = 0
+    stop_at = time.perf_counter() + duration
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    async with httpx.AsyncClient(base_url=url, timeout=10.0, limits=limits, headers=headers) as http:
+
+        async def worker(i: int) -> None:
+            nonlocal sent
+            while sent < total and time.perf_counter() < stop_at:
+                body = bodies[sent % len(bodies)]
+                sent += 1
+                t0 = time.perf_counter()
+                try:
+                    r = await http.post("/plan", content=body, headers={"content-type": "application/json"})
+                    key = str(r.status_code)
+                except httpx.HTTPError as e:
+                    key = type(e).__name__
+                latencies.append(time.perf_counter() - t0)
+                statuses[key] = statuses.get(key, 0) + 1
+
+        began = time.perf_counter()
+        await asyncio.gather(*(worker(i) for i in range(clients)))
+        wall = time.perf_counter() - began
+    ms = [x * 1e3 for x in latencies]
+    return {
+        "clients": clients,
+        "requests": len(ms),
+        "statuses": statuses,
+        "wall_s": wall,
+        "throughput_rps": len(ms) / wall if wall > 0 else float("nan"),
+        "p50_ms": percentile(ms, 0.50),
+        "p95_ms": percentile(ms, 0.95),
+        "p99_ms": percentile(ms, 0.99),
+    }
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(workers: int) -> tuple[subprocess.Popen, str]:
+    port = _free_port()
+    cmd = [sys.executable, "-m", "uavplan.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
+    cmd += ["--workers", str(workers)]
+    env = {**os.environ}
+    env.pop("UAVPLAN_API_KEY", None)
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"server exited with {proc.returncode}")
+        try:
+            if httpx.get(f"{url}/readyz", timeout=2.0).status_code == 200:
+                return proc, url
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    stop_server(proc)
+    raise RuntimeError("server did not become ready within 30 s")
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=10)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait(timeout=5)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--url", default=None, help="an already running service (default: start one)")
+    p.add_argument("--workers", type=int, default=2, help="uvicorn workers of the started server")
+    p.add_argument("--clients", default="1,8,32", help="comma-separated concurrency levels")
+    p.add_argument("--requests", type=int, default=400, help="requests per level (upper bound)")
+    p.add_argument("--duration", type=float, default=20.0, help="seconds per level (upper bound)")
+    p.add_argument("--warmup", type=int, default=20, help="unmeasured requests first")
+    p.add_argument("--api-key", default=os.environ.get("UAVPLAN_API_KEY"))
+    p.add_argument("--json", default=None, help="also write the results here")
+    args = p.parse_args(argv)
+
+    bodies = [json.dumps(window(seed)).encode() for seed in range(1, 11)]
+    headers = {"X-API-Key": args.api_key} if args.api_key and args.url else {}
+    proc = None
+    url = args.url
+    if url is None:
+        proc, url = start_server(args.workers)
+    try:
+        asyncio.run(run_level(url, 1, args.warmup, 30.0, bodies, headers))
+        results = [
+            asyncio.run(run_level(url, int(c), args.requests, args.duration, bodies, headers))
+            for c in args.clients.split(",")
+        ]
+    finally:
+        if proc is not None:
+            stop_server(proc)
+    print(
+        f"POST /plan on paper fields, {url}, workers={args.workers if proc else '?'}, {os.cpu_count()} CPUs"
+    )
+    print(f"{'clients':>7} {'requests':>8} {'req/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8}  statuses")
+    for r in results:
+        print(
+            f"{r['clients']:>7} {r['requests']:>8} {r['throughput_rps']:>8.1f} {r['p50_ms']:>8.1f} "
+            f"{r['p95_ms']:>8.1f} {r['p99_ms']:>8.1f}  {r['statuses']}"
+        )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"url": url, "workers": args.workers, "results": results}, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

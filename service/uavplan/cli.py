@@ -1,0 +1,205 @@
+"""The ``uavplan`` command line.
+
+``uavplan serve [--host H] [--port P] [--workers N]``
+    Run the HTTP service (uvicorn); defaults from ``UAVPLAN_HOST``/``PORT``/``WORKERS``.
+``uavplan plan [FILE.json] [--objective O] [--out result.json] [--full-knowledge] [--time-budget-ms MS]``
+    Plan a mission from a scenario document (``-`` reads stdin; no file plans
+    :func:`uavplan.scenarios.default_scenario`) and print a summary table.
+    Exit 0 when the goal was reached, 1 when not, 2 on invalid input.
+``uavplan scenario --seed N [--kind paper|dense|figure9|figure10] [--variant paper|code] [--out FILE]``
+    Write a scenario document (stdout without ``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+from typing import Any, TextIO
+
+EXIT_OK, EXIT_NOT_REACHED, EXIT_INVALID = 0, 1, 2
+
+
+class _Invalid(Exception):
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"invalid {field}: {reason}")
+        self.field, self.reason = field, reason
+
+
+def _load(path: str | None) -> dict[str, Any]:
+    from uavplan import scenarios
+
+    if path is None:
+        return scenarios.default_scenario()
+    try:
+        text = sys.stdin.read() if path == "-" else Path(path).read_text()
+    except OSError as e:
+        raise _Invalid("FILE", f"cannot read {path}: {e.strerror or e}") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise _Invalid("FILE", f"{path} is not valid JSON: {e}") from None
+    if not isinstance(doc, dict):
+        raise _Invalid("FILE", f"{path} must hold a JSON object (a scenario document)")
+    return doc
+
+
+def _validate(doc: dict[str, Any]) -> dict[str, Any]:
+    from pydantic import ValidationError
+
+    from uavplan.service.schemas import Scenario
+
+    try:
+        return Scenario.model_validate(doc).scenario_doc()
+    except ValidationError as e:
+        err = e.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "scenario"
+        raise _Invalid(field, str(err["msg"]).removeprefix("Value error, ")) from None
+
+
+def _pct(values: list[float], q: float) -> float:
+    if not values:
+        return float("nan")
+    s = sorted(values)
+    return s[min(len(s) - 1, max(0, round(q * (len(s) - 1))))]
+
+
+def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
+    m = result.get("metrics") or {}
+    ms = [float(w["wall_time_ms"]) for w in result.get("windows", []) if w.get("wall_time_ms") is not None]
+
+    def f(x: Any, digits: int) -> str:
+        return "-" if x is None else f"{float(x):.{digits}f}"
+
+    return [
+        ("scenario", str(result.get("name", "-"))),
+        ("mode", str(result.get("mode", "-"))),
+        ("objective", str(result.get("objective", "-"))),
+        ("status", str(result.get("status"))),
+        ("reason", str(result.get("reason") or "-")),
+        ("segments", str(m.get("segments", len(result.get("segments", []))))),
+        ("length m", f(m.get("length"), 2)),
+        ("time s", f(m.get("time"), 2)),
+        ("energy J", f(m.get("energy"), 1)),
+        ("min clearance m", f(m.get("min_clearance"), 3)),
+        ("windows", str(len(ms))),
+        ("median window ms", f(statistics.median(ms), 2) if ms else "-"),
+        ("p99 window ms", f(_pct(ms, 0.99), 2) if ms else "-"),
+    ]
+
+
+def _print_table(rows: list[tuple[str, str]], out: TextIO) -> None:
+    w = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{w}}  {v}", file=out)
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    import uavplan
+
+    try:
+        doc = _load(args.file)
+        if args.objective:
+            doc = {**doc, "objective": args.objective}
+        scenario = _validate(doc)
+        fn = uavplan.plan_full_knowledge if args.full_knowledge else uavplan.plan_mission
+        result = fn(scenario, time_budget_ms=args.time_budget_ms).to_dict()
+    except _Invalid as e:
+        print(f"uavplan plan: invalid input: {e.field}: {e.reason}", file=sys.stderr)
+        return EXIT_INVALID
+    except uavplan.InvalidInputError as e:
+        print(f"uavplan plan: invalid input: {e.field}: {e.reason}", file=sys.stderr)
+        return EXIT_INVALID
+    except uavplan.PlanningError as e:
+        print(f"uavplan plan: no plan: {e.reason}", file=sys.stderr)
+        return EXIT_NOT_REACHED
+    result = {"name": scenario.get("name"), **result}
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
+    _print_table(summary_rows(result), sys.stdout)
+    return EXIT_OK if result.get("reached_goal") else EXIT_NOT_REACHED
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    from uavplan import scenarios
+
+    if args.kind == "paper":
+        doc = scenarios.paper_random(args.seed, args.objective)
+    elif args.kind == "dense":
+        doc = scenarios.dense(args.seed, args.objective)
+    elif args.kind == "figure9":
+        doc = scenarios.figure9(args.variant, args.objective)
+    else:
+        doc = scenarios.figure10(args.variant, args.objective)
+    text = json.dumps(doc, indent=2) + "\n"
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out} ({doc['name']})", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from uavplan.service.settings import Settings
+
+    s = Settings()
+    uvicorn.run(
+        "uavplan.service.app:app",
+        host=args.host or s.host,
+        port=args.port if args.port is not None else s.port,
+        workers=args.workers or s.workers,
+        log_level="info",
+    )
+    return EXIT_OK
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (v > 0 and v != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uavplan", description="Receding-horizon UAV path planner")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("serve", help="run the HTTP service")
+    s.add_argument("--host", default=None, help="bind address (UAVPLAN_HOST, default 127.0.0.1)")
+    s.add_argument("--port", type=int, default=None, help="port (UAVPLAN_PORT, default 8000)")
+    s.add_argument("--workers", type=int, default=None, help="worker processes (UAVPLAN_WORKERS, default 1)")
+    s.set_defaults(func=cmd_serve)
+
+    pl = sub.add_parser("plan", help="plan a mission from a scenario file and print a summary")
+    pl.add_argument("file", nargs="?", default=None, help="scenario JSON ('-' = stdin; default: built-in)")
+    pl.add_argument("--objective", choices=("length", "time", "energy"), default=None)
+    pl.add_argument("--out", default=None, help="write the full result JSON here")
+    pl.add_argument("--full-knowledge", action="store_true", help="optimise with every obstacle known")
+    pl.add_argument("--time-budget-ms", type=_positive, default=None, help="wall-clock budget of the mission")
+    pl.set_defaults(func=cmd_plan)
+
+    sc = sub.add_parser("scenario", help="write a scenario document")
+    sc.add_argument("--seed", type=int, default=1)
+    sc.add_argument("--kind", choices=("paper", "dense", "figure9", "figure10"), default="paper")
+    sc.add_argument("--variant", choices=("paper", "code"), default="paper", help="figure 9/10 velocities")
+    sc.add_argument("--objective", choices=("length", "time", "energy"), default="length")
+    sc.add_argument("--out", default=None)
+    sc.set_defaults(func=cmd_scenario)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,352 @@
+"""Pydantic v2 models of the HTTP documents.
+
+The request models mirror the Rust core's JSON documents (``WindowRequestDoc``
+and ``Scenario`` in ``crates/planner/src``) and validate them before the core
+sees them, so a bad request gets a 422 naming the field. Every default comes
+from :func:`uavplan.defaults` (the core's own defaults): nothing is re-typed
+here. Numbers must be finite (no NaN, no infinity); coordinates and lengths
+are bounded by :data:`COORD_BOUND`; unknown fields are rejected.
+
+The response models only document the answers (OpenAPI); the service passes
+the core's documents through unchanged, so they allow extra fields.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+
+from uavplan import defaults as _core_defaults
+from uavplan import scenarios as _scenarios
+
+DEFAULTS: dict[str, Any] = _core_defaults()
+_LIM: dict[str, Any] = DEFAULTS["limits"]
+_AIR: dict[str, Any] = DEFAULTS["aircraft"]
+
+#: Largest absolute coordinate, length or time accepted (metres / seconds).
+COORD_BOUND = 1e6
+#: Shortest segment duration, s: mission times up to COORD_BOUND must still tell
+#: a segment's start from its end in double precision.
+MIN_SEGMENT_TIME = 1e-3
+#: Hard per-list cap; the configurable total cap is ``Settings.max_obstacles``.
+HARD_MAX_OBSTACLES = 100_000
+#: Most samples a ``samples_hz`` request may produce.
+MAX_SAMPLES = 100_000
+MAX_SEGMENTS: int = int(DEFAULTS["max_segments_per_window"])
+
+Objective = Literal["length", "time", "energy"]
+
+
+def _num(**constraints: float) -> Any:
+    """A JSON number (ints too, never strings or booleans), finite, within the bounds."""
+    return Annotated[float, Field(strict=True, allow_inf_nan=False, **constraints)]
+
+
+Finite = _num()
+Coord = _num(ge=-COORD_BOUND, le=COORD_BOUND)
+Point = Annotated[tuple[Coord, Coord], Field(description="[x, y], metres")]
+Velocity = Annotated[tuple[Coord, Coord], Field(description="[vx, vy], m/s")]
+PositiveLength = _num(gt=0, le=COORD_BOUND)
+NonNegLength = _num(ge=0, le=COORD_BOUND)
+Time = _num(ge=-COORD_BOUND, le=COORD_BOUND)
+Count = Annotated[int, Field(strict=True)]
+
+
+def _nonzero(v: tuple[float, float] | None) -> tuple[float, float] | None:
+    if v is not None and math.hypot(*v) < 1e-9:
+        raise ValueError(
+            "must be non-zero (a fixed-wing aircraft cannot hover); omit it to leave the heading free"
+        )
+    return v
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class StaticObstacle(Strict):
+    center: Point
+    radius: PositiveLength
+
+
+class DynamicObstacle(Strict):
+    center: Point = Field(description="centre at mission time 0, metres")
+    radius: PositiveLength
+    velocity: Velocity
+
+
+class Limits(Strict):
+    segment_time: _num(ge=MIN_SEGMENT_TIME, le=COORD_BOUND) = Field(
+        default=_LIM["segment_time"], description="s per segment"
+    )
+    min_length: PositiveLength = Field(default=_LIM["min_length"], description="m per segment")
+    max_length: PositiveLength = Field(
+        default=_LIM["max_length"], description="m per segment; > min_length", validate_default=True
+    )
+    min_turn_radius: NonNegLength = Field(default=_LIM["min_turn_radius"], description="m")
+    instantaneous_speed_limits: Annotated[bool, Field(strict=True)] = _LIM["instantaneous_speed_limits"]
+
+    @field_validator("max_length")
+    @classmethod
+    def _lengths_ordered(cls, v: float, info: ValidationInfo) -> float:
+        lo = info.data.get("min_length")
+        if lo is not None and not lo < v:
+            raise ValueError(f"must be greater than min_length ({v} <= {lo})")
+        return v
+
+
+class Aircraft(Strict):
+    air_density: PositiveLength = Field(default=_AIR["air_density"], description="kg/m^3")
+    parasite_area: PositiveLength = Field(default=_AIR["parasite_area"], description="m^2")
+    weight: PositiveLength = Field(default=_AIR["weight"], description="N")
+    span: PositiveLength = Field(default=_AIR["span"], description="m")
+    oswald_efficiency: _num(gt=0, le=1) = _AIR["oswald_efficiency"]
+
+
+class State(Strict):
+    position: Point
+    velocity: Velocity | None = Field(
+        default=None, description="m/s; omit to leave the heading free (must be non-zero if given)"
+    )
+    time: Time = Field(default=0.0, description="mission time, s")
+
+    @field_validator("velocity")
+    @classmethod
+    def _moving(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+        return _nonzero(v)
+
+
+class WarmSegment(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    control_points: tuple[Point, Point, Point]
+    start_time: Time | None = None
+    end_time: Time | None = None
+    length: NonNegLength | None = None
+    speed: NonNegLength | None = None
+
+
+BudgetMs = _num(gt=0, le=3_600_000)
+
+
+class PlanRequest(Strict):
+    """One receding-horizon window (``POST /plan``)."""
+
+    state: State
+    goal: Point
+    static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    objective: Objective = DEFAULTS["objective"]
+    limits: Limits = Field(default_factory=Limits)
+    segments: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
+    field_of_view: PositiveLength | None = Field(
+        default=None, description="m; default: segments x max_length"
+    )
+    aircraft: Aircraft = Field(default_factory=Aircraft)
+    safety_margin: NonNegLength = DEFAULTS["safety_margin"]
+    warm_start: list[WarmSegment] | None = Field(default=None, max_length=MAX_SEGMENTS)
+    time_budget_ms: BudgetMs | None = Field(
+        default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
+    )
+    samples_hz: _num(gt=0, le=1000) | None = Field(
+        default=None, description="also return time-parameterised samples at this rate"
+    )
+
+    @field_validator("samples_hz")
+    @classmethod
+    def _sample_count(cls, v: float | None, info: ValidationInfo) -> float | None:
+        segments, limits = info.data.get("segments"), info.data.get("limits")
+        if v is not None and segments is not None and limits is not None:
+            n = v * segments * limits.segment_time
+            if n > MAX_SAMPLES:
+                raise ValueError(f"would give {n:.0f} samples, more than {MAX_SAMPLES}")
+        return v
+
+    def planner_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`uavplan.plan_window` (without the time budget)."""
+        d = self.model_dump(exclude={"time_budget_ms", "samples_hz"}, exclude_none=True)
+        return {
+            "state": d["state"],
+            "goal": d["goal"],
+            "static_obstacles": d["static_obstacles"],
+            "dynamic_obstacles": d["dynamic_obstacles"],
+            "objective": d["objective"],
+            "limits": d["limits"],
+            "segments": d["segments"],
+            "field_of_view": d.get("field_of_view"),
+            "aircraft": d["aircraft"],
+            "safety_margin": d["safety_margin"],
+            "warm_start": d.get("warm_start"),
+        }
+
+
+class Scenario(Strict):
+    """The scenario document (same names as ``uavplan.scenarios``)."""
+
+    name: Annotated[str, Field(max_length=200)] | None = None
+    start: Point = _scenarios.START
+    goal: Point = _scenarios.GOAL
+    start_velocity: Velocity | None = None
+    static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    limits: Limits = Field(default_factory=Limits)
+    segments_per_window: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
+    objective: Objective = DEFAULTS["objective"]
+    aircraft: Aircraft = Field(default_factory=Aircraft)
+    field_of_view: PositiveLength | None = None
+    safety_margin: NonNegLength = DEFAULTS["safety_margin"]
+    start_policy: Literal["paper", "first_feasible"] | None = None
+    max_steps: Count | None = Field(default=None, ge=1, le=100_000)
+
+    @field_validator("start_velocity")
+    @classmethod
+    def _start_velocity_moving(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+        return _nonzero(v)
+
+    def scenario_doc(self) -> dict[str, Any]:
+        """The core's scenario document (no service-only fields, no nulls)."""
+        return self.model_dump(exclude={"mode", "time_budget_ms"}, exclude_none=True)
+
+    def obstacle_count(self) -> int:
+        return len(self.static_obstacles) + len(self.dynamic_obstacles)
+
+
+class MissionRequest(Scenario):
+    """A scenario document plus how to plan it (``POST /missions``)."""
+
+    mode: Literal["receding_horizon", "full_knowledge"] = "receding_horizon"
+    time_budget_ms: BudgetMs | None = Field(
+        default=None, description="capped by the server's UAVPLAN_MAX_MISSION_TIME_BUDGET_MS"
+    )
+
+
+# --- responses (documentation only; the core's documents pass through) -------
+
+
+#: A number in an answer; null where the core's value was not finite (JSON has no NaN/inf).
+Num = float | None
+
+
+class Open(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+
+class SegmentOut(Open):
+    control_points: list[list[Num]] = Field(description="[[x, y] x 3], metres")
+    start_time: Num
+    end_time: Num
+    length: Num
+    speed: Num
+
+
+class WindowStats(Open):
+    scp_iterations: int
+    solves: int
+    starts_tried: int
+    starts_feasible: int
+    solve_time_ms: Num
+
+
+class Sample(BaseModel):
+    t: Num
+    position: list[Num]
+    velocity: list[Num]
+    heading: Num = Field(description="radians, atan2(vy, vx)")
+
+
+class PlanResponse(Open):
+    """``status`` is "ok", "deadline" (budget cut the multi-start short; best plan so far) or
+    "infeasible" (no plan clears every obstacle within the limits: ``segments`` is empty,
+    ``commit`` 0 and ``reason`` says why)."""
+
+    status: Literal["ok", "deadline", "infeasible"]
+    segments: list[SegmentOut]
+    commit: int
+    reached_goal: bool
+    objective_value: Num
+    min_clearance: Num
+    stats: WindowStats | None
+    reason: str | None = None
+    samples: list[Sample] | None = None
+
+
+class MissionMetrics(Open):
+    length: Num
+    time: Num
+    energy: Num
+    min_clearance: Num = Field(description="null when nothing was in range")
+    segments: int
+
+
+class MissionResponse(Open):
+    status: Literal["reached_goal", "no_feasible_plan", "stuck", "step_budget_exhausted", "deadline"]
+    reached_goal: bool
+    reason: str | None
+    mode: Literal["receding_horizon", "full_knowledge"]
+    segments: list[SegmentOut]
+    windows: list[dict[str, Any]]
+    metrics: MissionMetrics | None
+
+
+class ErrorItem(BaseModel):
+    field: str | None
+    reason: str
+
+
+class ErrorResponse(BaseModel):
+    detail: list[ErrorItem]
+
+
+# --- OpenAPI examples from the paper's scenarios -------------------------------
+
+
+def _window_example(doc: dict[str, Any], **extra: Any) -> dict[str, Any]:
+    return {
+        "state": {"position": doc["start"], "time": 0.0},
+        "goal": doc["goal"],
+        "static_obstacles": doc["static_obstacles"],
+        "dynamic_obstacles": doc["dynamic_obstacles"],
+        "objective": doc["objective"],
+        **extra,
+    }
+
+
+def plan_examples() -> dict[str, dict[str, Any]]:
+    return {
+        "paper_random": {
+            "summary": "Paper random field (seed 1), length objective",
+            "value": _window_example(_scenarios.paper_random(1)),
+        },
+        "figure10_energy": {
+            "summary": "Figure 10 moving obstacles, energy objective, samples at 10 Hz",
+            "value": _window_example(_scenarios.figure10("paper", "energy"), samples_hz=10),
+        },
+        "mid_flight": {
+            "summary": "Mid-flight window with a velocity and a time budget",
+            "value": {
+                "state": {"position": [20.0, 20.0], "velocity": [9.0, 9.0], "time": 2.0},
+                "goal": [100.0, 100.0],
+                "static_obstacles": [{"center": [40.0, 38.0], "radius": 6.0}],
+                "objective": "time",
+                "time_budget_ms": 200,
+            },
+        },
+    }
+
+
+def mission_examples() -> dict[str, dict[str, Any]]:
+    return {
+        "figure9": {
+            "summary": "Figure 9 (three moving circles, paper velocities)",
+            "value": _scenarios.figure9("paper"),
+        },
+        "figure10_full_knowledge": {
+            "summary": "Figure 10, full-knowledge mode",
+            "value": {**_scenarios.figure10("paper"), "mode": "full_knowledge"},
+        },
+        "paper_random": {
+            "summary": "Paper random field (seed 1)",
+            "value": _scenarios.paper_random(1),
+        },
+    }

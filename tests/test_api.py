@@ -1,0 +1,691 @@
+"""The HTTP service: plans checked by the independent verifier, missions, every
+validation error, auth, deadlines, the body cap, metrics, and one real uvicorn."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import httpx
+import pytest
+import uavplan
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from uavplan import scenarios
+from uavplan.service import app as app_module
+from uavplan.service.app import create_app
+from uavplan.service.settings import Settings
+
+from bench.verifier import verify_mission
+
+PAPER = scenarios.paper_random(1)
+RING = [
+    {"center": [20 * math.cos(2 * math.pi * k / 40), 20 * math.sin(2 * math.pi * k / 40)], "radius": 3.0}
+    for k in range(40)
+]  # a closed ring of circles around the start: no plan can leave it
+
+
+def window_request(doc: dict[str, Any] = PAPER, **extra: Any) -> dict[str, Any]:
+    return {
+        "state": {"position": doc["start"], "time": 0.0},
+        "goal": doc["goal"],
+        "static_obstacles": doc["static_obstacles"],
+        "dynamic_obstacles": doc["dynamic_obstacles"],
+        **extra,
+    }
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _hermetic_settings() -> Iterator[None]:
+    """A developer's UAVPLAN_* variables must not change what these tests see."""
+    with pytest.MonkeyPatch.context() as mp:
+        for name in list(os.environ):
+            if name.startswith("UAVPLAN_"):
+                mp.delenv(name)
+        yield
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app(Settings(api_key=None))) as c:
+        yield c
+
+
+def assert_error(resp: httpx.Response, status: int, field: str | None, reason_part: str = "") -> dict:
+    assert resp.status_code == status, resp.text
+    assert resp.headers["content-type"].startswith("application/json")
+    body = resp.json()
+    items = body["detail"]
+    assert items and all(isinstance(i["reason"], str) and i["reason"] for i in items), body
+    if field is not None:
+        match = [i for i in items if i["field"] == field or str(i["field"]).startswith(field + ".")]
+        assert match, f"no error names {field!r}: {body}"
+        assert any(reason_part in i["reason"] for i in match), body
+    return body
+
+
+def verify_window(resp_doc: dict[str, Any], req: dict[str, Any], **kw: Any):
+    scenario = {
+        "start": req["state"]["position"],
+        "start_velocity": req["state"].get("velocity"),
+        "static_obstacles": req.get("static_obstacles", []),
+        "dynamic_obstacles": req.get("dynamic_obstacles", []),
+        "limits": req.get("limits") or uavplan.defaults()["limits"],
+        "goal": req["goal"],
+    }
+    return verify_mission(resp_doc, scenario, check_goal=False, **kw)
+
+
+# --- health, docs ---------------------------------------------------------------
+
+
+def test_health_and_readiness(client: TestClient) -> None:
+    assert client.get("/healthz").json() == {"status": "ok"}
+    r = client.get("/readyz")
+    assert r.status_code == 200 and r.json()["status"] == "ready"
+
+
+def test_openapi_has_paper_examples_and_error_schema(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    plan = spec["paths"]["/plan"]["post"]
+    examples = plan["requestBody"]["content"]["application/json"]["examples"]
+    assert "paper_random" in examples and examples["paper_random"]["value"]["static_obstacles"]
+    missions = spec["paths"]["/missions"]["post"]["requestBody"]["content"]["application/json"]["examples"]
+    assert missions["figure9"]["value"]["name"] == "figure9-paper"
+    assert plan["responses"]["422"]["content"]["application/json"]["schema"]["$ref"].endswith("ErrorResponse")
+    assert client.get("/docs").status_code == 200
+
+
+def test_examples_in_the_docs_are_accepted(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    for path in ("/plan", "/missions"):
+        examples = spec["paths"][path]["post"]["requestBody"]["content"]["application/json"]["examples"]
+        for name, ex in examples.items():
+            r = client.post(path, json=ex["value"])
+            assert r.status_code == 200, (path, name, r.text)
+
+
+# --- valid plans ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("objective", ["length", "time", "energy"])
+def test_plan_each_objective_is_verified_safe(client: TestClient, objective: str) -> None:
+    req = window_request(objective=objective)
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["status"] in ("ok", "deadline")
+    assert doc["commit"] == 1 and len(doc["segments"]) == uavplan.defaults()["segments_per_window"]
+    assert set(doc["stats"]) >= {"scp_iterations", "starts_tried", "starts_feasible", "solve_time_ms"}
+    assert doc["min_clearance"] >= 0
+    for seg in doc["segments"]:
+        assert set(seg) >= {"control_points", "start_time", "end_time", "length", "speed"}
+        assert len(seg["control_points"]) == 3
+    report = verify_window(doc, req)
+    assert report.ok, report.violations
+    assert report.min_clearance >= 0
+
+
+def test_plan_with_moving_obstacles_and_custom_limits(client: TestClient) -> None:
+    fig = scenarios.figure10("paper", "energy")
+    limits = {"segment_time": 1.0, "min_length": 9.0, "max_length": 14.0, "min_turn_radius": 6.0}
+    req = window_request(fig, objective="energy", limits=limits, segments=4)
+    doc = client.post("/plan", json=req).json()
+    assert len(doc["segments"]) == 4
+    report = verify_window(doc, req)
+    assert report.ok, report.violations
+
+
+def test_mid_flight_window_with_warm_start_continues_the_plan(client: TestClient) -> None:
+    req = window_request()
+    first = client.post("/plan", json=req).json()
+    p = first["segments"][0]["control_points"]
+    dt = first["segments"][0]["end_time"] - first["segments"][0]["start_time"]
+    velocity = [2 * (p[2][0] - p[1][0]) / dt, 2 * (p[2][1] - p[1][1]) / dt]
+    nxt = window_request(
+        state={"position": p[2], "velocity": velocity, "time": first["segments"][0]["end_time"]},
+        warm_start=first["segments"][1:],
+    )
+    r = client.post("/plan", json=nxt)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["segments"][0]["start_time"] == pytest.approx(1.0)
+    report = verify_window(doc, nxt, check_start_time=False)
+    assert report.ok, report.violations  # includes start point and start velocity
+
+
+def test_samples_are_time_parameterised(client: TestClient) -> None:
+    req = window_request(samples_hz=10)
+    doc = client.post("/plan", json=req).json()
+    samples = doc["samples"]
+    horizon = doc["segments"][-1]["end_time"] - doc["segments"][0]["start_time"]
+    assert len(samples) == round(10 * horizon) + 1
+    ts = [s["t"] for s in samples]
+    assert ts == sorted(ts) and ts[0] == 0.0 and ts[-1] == pytest.approx(horizon)
+    assert samples[0]["position"] == pytest.approx(req["state"]["position"])
+    assert samples[-1]["position"] == pytest.approx(doc["segments"][-1]["control_points"][2])
+    for s in samples:
+        v = s["velocity"]
+        assert s["heading"] == pytest.approx(math.atan2(v[1], v[0]))
+    assert "samples" not in client.post("/plan", json=window_request()).json()
+
+
+def test_extreme_but_valid_times_answer_finite_json(client: TestClient) -> None:
+    # Short segments late in a long mission: start and end times must stay distinct.
+    req = {"state": {"position": [0, 0], "time": 1e6}, "goal": [100, 100], "samples_hz": 0.001}
+    req["limits"] = {"segment_time": 1e-3, "min_length": 1e-3, "max_length": 2e-3, "min_turn_radius": 0}
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert all(s["end_time"] > s["start_time"] for s in doc["segments"])
+    assert all(math.isfinite(v) for s in doc["samples"] for v in (s["t"], *s["position"], *s["velocity"]))
+
+
+def test_non_finite_numbers_in_an_answer_become_null(monkeypatch: pytest.MonkeyPatch) -> None:
+    doc = uavplan.plan_window({"position": [0.0, 0.0]}, [100.0, 100.0]).to_dict()
+    doc["objective_value"] = float("inf")
+    doc["segments"][0]["speed"] = float("nan")
+    monkeypatch.setattr(uavplan, "plan_window", lambda **_: uavplan.WindowResult(doc))
+    with TestClient(create_app(Settings())) as c:
+        r = c.post("/plan", json={"state": {"position": [0, 0]}, "goal": [100, 100]})
+    assert r.status_code == 200, r.text
+    assert r.json()["objective_value"] is None and r.json()["segments"][0]["speed"] is None
+
+
+def test_no_obstacles_gives_null_clearance_not_an_error(client: TestClient) -> None:
+    r = client.post("/plan", json={"state": {"position": [0, 0]}, "goal": [100, 100]})
+    assert r.status_code == 200 and r.json()["min_clearance"] is None
+
+
+def test_infeasible_window_is_200_with_reason(client: TestClient) -> None:
+    r = client.post(
+        "/plan", json={"state": {"position": [0, 0]}, "goal": [100, 100], "static_obstacles": RING}
+    )
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["status"] == "infeasible" and doc["segments"] == [] and doc["commit"] == 0
+    assert "obstacles" in doc["reason"]
+
+
+# --- missions -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        scenarios.figure9("paper"),
+        scenarios.figure9("code"),
+        scenarios.figure10("paper"),
+        scenarios.figure10("code"),
+    ],
+    ids=lambda s: s["name"],
+)
+def test_paper_moving_obstacle_missions_reach_the_goal(client: TestClient, scenario: dict) -> None:
+    r = client.post("/missions", json=scenario)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["status"] == "reached_goal" and doc["reached_goal"] and doc["mode"] == "receding_horizon"
+    assert doc["windows"] and doc["metrics"]["segments"] == len(doc["segments"])
+    report = verify_mission(doc, scenario)
+    assert report.ok, report.violations
+
+
+def test_full_knowledge_mission(client: TestClient) -> None:
+    scenario = scenarios.figure10("paper")
+    r = client.post("/missions", json={**scenario, "mode": "full_knowledge"})
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["mode"] == "full_knowledge" and doc["reached_goal"]
+    assert verify_mission(doc, scenario).ok
+
+
+def test_mission_without_a_way_out_reports_no_feasible_plan(client: TestClient) -> None:
+    r = client.post("/missions", json={"static_obstacles": RING})
+    assert r.status_code == 200
+    doc = r.json()
+    assert doc["status"] == "no_feasible_plan" and not doc["reached_goal"] and doc["reason"]
+
+
+# --- validation -----------------------------------------------------------------
+
+
+def _set(doc: dict, path: str, value: Any) -> dict:
+    doc = copy.deepcopy(doc)
+    keys = path.split(".")
+    cur: Any = doc
+    for k in keys[:-1]:
+        cur = cur[int(k)] if isinstance(cur, list) else cur[k]
+    last = keys[-1]
+    if isinstance(cur, list):
+        cur[int(last)] = value
+    elif value is _DELETE:
+        del cur[last]
+    else:
+        cur[last] = value
+    return doc
+
+
+_DELETE = object()
+BASE = window_request(dynamic_obstacles=[{"center": [60.0, 10.0], "radius": 3.0, "velocity": [0.0, 1.0]}])
+
+PLAN_CASES = [
+    ("static_obstacles.0.radius", 0, "static_obstacles.0.radius"),
+    ("static_obstacles.0.radius", -2.5, "static_obstacles.0.radius"),
+    ("static_obstacles.0.radius", "big", "static_obstacles.0.radius"),
+    ("static_obstacles.0.center", [1.0], "static_obstacles.0.center"),
+    ("static_obstacles.0.center", [1.0, 2.0, 3.0], "static_obstacles.0.center"),
+    ("static_obstacles.0.center", [2e6, 0.0], "static_obstacles.0.center.0"),
+    ("static_obstacles.0.colour", "red", "static_obstacles.0.colour"),
+    ("dynamic_obstacles.0.velocity", _DELETE, "dynamic_obstacles.0.velocity"),
+    ("dynamic_obstacles.0.radius", 0.0, "dynamic_obstacles.0.radius"),
+    ("goal", [0.0, -1e7], "goal.1"),
+    ("goal", _DELETE, "goal"),
+    ("goal", None, "goal"),
+    ("state", _DELETE, "state"),
+    ("state.position", "here", "state.position"),
+    ("state.velocity", [0.0, 0.0], "state.velocity"),
+    ("state.time", "noon", "state.time"),
+    ("objective", "speed", "objective"),
+    ("segments", 0, "segments"),
+    ("segments", 9, "segments"),
+    ("segments", 2.5, "segments"),
+    ("limits", {"min_length": 15.0, "max_length": 10.0}, "limits.max_length"),
+    ("limits", {"min_length": 20.0}, "limits.max_length"),
+    ("limits", {"segment_time": 0.0}, "limits.segment_time"),
+    ("limits", {"segment_time": 1e-12}, "limits.segment_time"),
+    ("limits", {"min_turn_radius": -1.0}, "limits.min_turn_radius"),
+    ("limits", {"wingspan": 3.0}, "limits.wingspan"),
+    ("field_of_view", 0.0, "field_of_view"),
+    ("aircraft", {"oswald_efficiency": 1.5}, "aircraft.oswald_efficiency"),
+    ("aircraft", {"weight": -1.0}, "aircraft.weight"),
+    ("safety_margin", -0.1, "safety_margin"),
+    ("warm_start", [{"control_points": [[0, 0], [1, 1]]}], "warm_start.0.control_points"),
+    ("warm_start", [{"control_points": [[0, 0], [1, 1], [2, 2]]}] * 9, "warm_start"),
+    ("time_budget_ms", 0, "time_budget_ms"),
+    ("time_budget_ms", -5, "time_budget_ms"),
+    ("samples_hz", 0, "samples_hz"),
+    ("samples_hz", 5000, "samples_hz"),
+    ("bogus", 1, "bogus"),
+]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "field"), PLAN_CASES, ids=[f"{c[0]}={c[1]!r}"[:60] for c in PLAN_CASES]
+)
+def test_plan_validation_errors_name_the_field(client: TestClient, path: str, value: Any, field: str) -> None:
+    assert_error(client.post("/plan", json=_set(BASE, path, value)), 422, field)
+
+
+@pytest.mark.parametrize(
+    ("raw", "field"),
+    [
+        ('{"state": {"position": [0, 0]}, "goal": [NaN, 1]}', "goal.0"),
+        ('{"state": {"position": [0, Infinity]}, "goal": [1, 1]}', "state.position.1"),
+        ('{"state": {"position": [0, 0]}, "goal": [1, 1e400]}', "goal.1"),
+        (
+            '{"state": {"position": [0, 0]}, "goal": [1, 1], '
+            '"static_obstacles": [{"center": [5, 5], "radius": NaN}]}',
+            "static_obstacles.0.radius",
+        ),
+        ('{"state": {"position": [0, 0], "velocity": [-Infinity, 1]}, "goal": [1, 1]}', "state.velocity.0"),
+        ('{"state": {"position": [0, 0]}, "goal": [1, 1], "time_budget_ms": NaN}', "time_budget_ms"),
+        ('{"state": ', "body"),
+        ("[1, 2]", "body"),
+        ('"plan"', "body"),
+        ("", "body"),
+    ],
+)
+def test_non_finite_and_malformed_json_is_422(client: TestClient, raw: str, field: str) -> None:
+    r = client.post("/plan", content=raw, headers={"content-type": "application/json"})
+    assert_error(r, 422, field)
+
+
+def test_start_inside_an_obstacle_names_its_index(client: TestClient) -> None:
+    obstacles = [{"center": [50.0 + 10 * k, 0.0], "radius": 2.0} for k in range(3)]
+    obstacles.append({"center": [10.0, 10.0], "radius": 3.0})
+    req = {"state": {"position": [11.0, 10.0]}, "goal": [100, 100], "static_obstacles": obstacles}
+    assert_error(client.post("/plan", json=req), 422, "state.position", "static_obstacles[3]")
+    req = {"state": {"position": [0.0, 0.0]}, "goal": [10.5, 9.5], "static_obstacles": obstacles}
+    assert_error(client.post("/plan", json=req), 422, "goal", "static_obstacles[3]")
+    mission = {"start": [10.0, 11.0], "static_obstacles": obstacles}
+    assert_error(client.post("/missions", json=mission), 422, "start", "static_obstacles[3]")
+    mission = {"goal": [51.0, 0.5], "static_obstacles": obstacles}
+    assert_error(client.post("/missions", json=mission), 422, "goal", "static_obstacles[0]")
+
+
+MISSION_CASES = [
+    ({"mode": "teleport"}, "mode"),
+    ({"segments_per_window": 9}, "segments_per_window"),
+    ({"limits": {"min_length": 30.0}}, "limits.max_length"),
+    ({"start_velocity": [0.0, 0.0]}, "start_velocity"),
+    ({"max_steps": 0}, "max_steps"),
+    ({"static_obstacles": [{"center": [5, 5], "radius": 0}]}, "static_obstacles.0.radius"),
+    ({"dynamic_obstacles": [{"center": [5, 5], "radius": 1}]}, "dynamic_obstacles.0.velocity"),
+    ({"start": [1e7, 0]}, "start.0"),
+    ({"name": "x" * 500}, "name"),
+    ({"objective": "fuel"}, "objective"),
+    ({"time_budget_ms": -1}, "time_budget_ms"),
+    ({"wind": [1, 2]}, "wind"),
+]
+
+
+@pytest.mark.parametrize(("patch", "field"), MISSION_CASES, ids=[c[1] for c in MISSION_CASES])
+def test_mission_validation_errors_name_the_field(client: TestClient, patch: dict, field: str) -> None:
+    assert_error(client.post("/missions", json={**scenarios.figure9("paper"), **patch}), 422, field)
+
+
+def test_obstacle_count_cap() -> None:
+    with TestClient(create_app(Settings(max_obstacles=10))) as c:
+        req = window_request()  # 40-60 obstacles
+        assert_error(c.post("/plan", json=req), 422, "static_obstacles", "at most 10")
+        assert_error(c.post("/missions", json=PAPER), 422, "static_obstacles", "at most 10")
+        ok = window_request(static_obstacles=PAPER["static_obstacles"][:10])
+        assert c.post("/plan", json=ok).status_code == 200
+
+
+# --- errors outside validation ----------------------------------------------------
+
+
+def test_unknown_route_and_method_are_json(client: TestClient) -> None:
+    assert_error(client.get("/nowhere"), 404, "path")
+    assert_error(client.get("/plan"), 405, "method")
+
+
+def test_unexpected_exception_is_a_500_without_trace(monkeypatch: pytest.MonkeyPatch) -> None:
+    def boom(*_: Any, **__: Any) -> None:
+        raise RuntimeError("secret internals /home/x.py line 3")
+
+    monkeypatch.setattr(uavplan, "plan_window", boom)
+    with TestClient(create_app(Settings()), raise_server_exceptions=False) as c:
+        r = c.post("/plan", json=window_request())
+    body = assert_error(r, 500, None)
+    assert "secret" not in r.text and "Traceback" not in r.text
+    assert body["detail"][0]["reason"] == "internal server error"
+
+
+# --- auth, CORS --------------------------------------------------------------------
+
+
+def test_api_key_required_when_set() -> None:
+    with TestClient(create_app(Settings(api_key="s3cret"))) as c:
+        assert_error(c.post("/plan", json=window_request()), 401, "X-API-Key")
+        assert_error(c.post("/plan", json=window_request(), headers={"X-API-Key": "wrong"}), 401, "X-API-Key")
+        assert_error(c.post("/missions", json=scenarios.figure9()), 401, "X-API-Key")
+        assert_error(c.get("/metrics"), 401, "X-API-Key")
+        assert c.post("/plan", json=window_request(), headers={"X-API-Key": "s3cret"}).status_code == 200
+        assert c.get("/metrics", headers={"X-API-Key": "s3cret"}).status_code == 200
+        assert c.get("/healthz").status_code == 200
+        assert c.get("/readyz").status_code == 200
+        assert c.get("/openapi.json").status_code == 200
+
+
+def test_no_key_needed_when_unset(client: TestClient) -> None:
+    assert client.post("/plan", json=window_request(), headers={"X-API-Key": "anything"}).status_code == 200
+
+
+def test_cors_off_unless_configured(client: TestClient) -> None:
+    preflight = {"Origin": "https://ops.example", "Access-Control-Request-Method": "POST"}
+    r = client.options("/plan", headers=preflight)
+    assert "access-control-allow-origin" not in r.headers
+    with TestClient(create_app(Settings(cors_origins="https://ops.example"))) as c:
+        r = c.options("/plan", headers=preflight)
+        assert r.headers["access-control-allow-origin"] == "https://ops.example"
+        r = c.options("/plan", headers={**preflight, "Origin": "https://evil.example"})
+        assert "access-control-allow-origin" not in r.headers
+
+
+# --- deadlines ------------------------------------------------------------------
+
+
+def test_budget_exhausted_without_a_plan_is_503(client: TestClient) -> None:
+    req = {"state": {"position": [0, 0]}, "goal": [100, 100], "static_obstacles": RING, "time_budget_ms": 1}
+    assert_error(client.post("/plan", json=req), 503, "time_budget_ms", "time budget")
+
+
+def test_server_caps_the_requested_budget() -> None:
+    # Unbudgeted, the ring is proven infeasible (200); a 2 ms cap cuts it short (503).
+    req = {
+        "state": {"position": [0, 0]},
+        "goal": [100, 100],
+        "static_obstacles": RING,
+        "time_budget_ms": 600_000,
+    }
+    with TestClient(create_app(Settings(max_time_budget_ms=2))) as c:
+        assert_error(c.post("/plan", json=req), 503, "time_budget_ms")
+    req.pop("time_budget_ms")
+    with TestClient(create_app(Settings(default_time_budget_ms=2))) as c:
+        assert_error(c.post("/plan", json=req), 503, "time_budget_ms")
+
+
+def test_mission_deadline_returns_the_partial_mission(client: TestClient) -> None:
+    r = client.post("/missions", json={**scenarios.dense(3), "time_budget_ms": 1})
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["status"] == "deadline" and not doc["reached_goal"] and "time budget" in doc["reason"]
+
+
+def test_a_planner_that_never_answers_is_abandoned(monkeypatch: pytest.MonkeyPatch) -> None:
+    def stuck(*_: Any, **__: Any) -> None:
+        time.sleep(1.5)
+
+    monkeypatch.setattr(uavplan, "plan_window", stuck)
+    monkeypatch.setattr(app_module, "GUARD_SLACK_S", 0.1)
+    with TestClient(create_app(Settings())) as c:
+        r = c.post("/plan", json={**window_request(), "time_budget_ms": 1})
+        assert_error(r, 503, "time_budget_ms", "did not answer")
+        metrics = c.get("/metrics").text
+    assert 'uavplan_planner_solve_seconds_count{kind="window",outcome="abandoned"} 1.0' in metrics
+
+
+# --- body cap -------------------------------------------------------------------
+
+
+def test_body_size_cap_is_413() -> None:
+    with TestClient(create_app(Settings(max_body_bytes=2000))) as c:
+        big = window_request()  # ~3 kB of obstacles
+        assert len(json.dumps(big)) > 2000
+        assert_error(c.post("/plan", json=big), 413, "body")
+
+        def chunks() -> Iterator[bytes]:  # no Content-Length: counted while streaming
+            data = json.dumps(big).encode()
+            for i in range(0, len(data), 500):
+                yield data[i : i + 500]
+
+        r = c.post("/plan", content=chunks(), headers={"content-type": "application/json"})
+        assert_error(r, 413, "body")
+        small = window_request(static_obstacles=PAPER["static_obstacles"][:5])
+        assert c.post("/plan", json=small).status_code == 200
+
+
+# --- metrics --------------------------------------------------------------------
+
+
+def test_metrics_count_requests_by_route_and_status() -> None:
+    with TestClient(create_app(Settings())) as c:
+        for _ in range(2):
+            assert c.post("/plan", json=window_request()).status_code == 200
+        assert c.post("/plan", json={"goal": [1, 1]}).status_code == 422
+        c.get("/nowhere")
+        r = c.get("/metrics")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
+    text = r.text
+    assert 'uavplan_http_requests_total{route="/plan",method="POST",status="200"} 2.0' in text
+    assert 'uavplan_http_requests_total{route="/plan",method="POST",status="422"} 1.0' in text
+    assert 'uavplan_http_requests_total{route="unmatched",method="GET",status="404"} 1.0' in text
+    assert "# TYPE uavplan_http_request_duration_seconds histogram" in text
+    assert (
+        'uavplan_http_request_duration_seconds_bucket{route="/plan",method="POST",status="200",le="+Inf"} 2.0'
+        in text
+    )
+    assert 'uavplan_planner_solve_seconds_count{kind="window",outcome="ok"} 2.0' in text
+    for line in text.splitlines():  # every sample line is "name{labels} number"
+        if line and not line.startswith("#"):
+            float(line.rsplit(" ", 1)[1])
+
+
+# --- fuzzing: no input may produce a 5xx other than a deadline's 503 ---------------------
+
+_json_leaf = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**9), 10**9),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+)
+_json = st.recursive(
+    _json_leaf,
+    lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4),
+    max_leaves=12,
+)
+_paths = st.sampled_from(
+    [
+        "goal",
+        "state.position",
+        "state.velocity",
+        "state.time",
+        "objective",
+        "segments",
+        "limits",
+        "field_of_view",
+        "aircraft",
+        "safety_margin",
+        "warm_start",
+        "time_budget_ms",
+        "samples_hz",
+        "static_obstacles.0.radius",
+        "static_obstacles.0.center",
+        "dynamic_obstacles.0.velocity",
+        "dynamic_obstacles",
+    ]
+)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(mutations=st.lists(st.tuples(_paths, _json), min_size=1, max_size=3))
+def test_fuzzed_requests_never_5xx(client: TestClient, mutations: list[tuple[str, Any]]) -> None:
+    req = BASE
+    for path, value in mutations:
+        try:
+            req = _set(req, path, value)
+        except (TypeError, KeyError, IndexError, ValueError):
+            continue
+    body = json.dumps({**req, "time_budget_ms": req.get("time_budget_ms", 300)})
+    r = client.post("/plan", content=body, headers={"content-type": "application/json"})
+    assert r.status_code in (200, 422, 503), r.text
+    if r.status_code != 200:
+        assert_error(r, r.status_code, None)
+
+
+# --- schema-driven fuzzing (schemathesis, in-process) --------------------------------
+
+
+@pytest.mark.parametrize("mode", ["positive", "negative"])
+def test_schemathesis_no_server_errors_and_responses_conform(mode: str) -> None:
+    """Cases generated from /openapi.json: no 5xx except a time budget's 503, and every
+    response conforms to the documented schema. Semantic rules the schema cannot state
+    (non-zero velocity, start outside obstacles) may reject schema-valid data with 422."""
+    schemathesis = pytest.importorskip("schemathesis")
+    from schemathesis.checks import not_a_server_error
+    from schemathesis.specs.openapi.checks import positive_data_acceptance
+
+    app = create_app(Settings(max_time_budget_ms=300, max_mission_budget_ms=300))
+    schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+    seen: dict[int, int] = {}
+    for result in schema.get_all_operations():
+        operation = result.ok()
+        if mode == "negative" and operation.method.upper() != "POST":
+            continue  # nothing to make invalid in a GET without parameters
+
+        @settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+        @given(case=operation.as_strategy(generation_mode=schemathesis.GenerationMode(mode)))
+        def check(case: Any) -> None:
+            response = case.call()
+            seen[response.status_code] = seen.get(response.status_code, 0) + 1
+            if response.status_code >= 500:
+                assert response.status_code == 503 and "time budget" in response.text, response.text
+            case.validate_response(response, excluded_checks=[not_a_server_error, positive_data_acceptance])
+
+        check()
+    assert seen.get(422 if mode == "negative" else 200), seen
+
+
+# --- a real server ----------------------------------------------------------------
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def live_server() -> Iterator[str]:
+    port = _free_port()
+    env = {**os.environ, "UAVPLAN_API_KEY": "live-key", "UAVPLAN_DEFAULT_TIME_BUDGET_MS": "10000"}
+    cmd = [
+        sys.executable,
+        "-m",
+        "uavplan.cli",
+        "serve",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--workers",
+        "2",
+    ]
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(150):  # up to ~30 s to come up
+            if proc.poll() is not None:
+                pytest.fail(f"server exited with {proc.returncode}")
+            try:
+                if httpx.get(f"{url}/healthz", timeout=1.0).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.2)
+        else:
+            pytest.fail("server did not come up")
+        yield url
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=10)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait(timeout=5)
+
+
+def test_real_uvicorn_serves_a_plan(live_server: str) -> None:
+    with httpx.Client(base_url=live_server, timeout=10.0) as http:
+        req = window_request()
+        assert http.post("/plan", json=req).status_code == 401
+        r = http.post("/plan", json=req, headers={"X-API-Key": "live-key"})
+        assert r.status_code == 200, r.text
+        assert verify_window(r.json(), req).ok
+        assert http.get("/readyz").json()["status"] == "ready"
+
+    # Concurrent clients on two workers: every request answered, none lost or failed.
+    bodies = [window_request(scenarios.paper_random(seed)) for seed in range(1, 9)]
+    with httpx.Client(base_url=live_server, timeout=30.0, headers={"X-API-Key": "live-key"}) as http:
+        with ThreadPoolExecutor(max_workers=8) as pool:
+            codes = list(pool.map(lambda b: http.post("/plan", json=b).status_code, bodies))
+    assert codes == [200] * 8
