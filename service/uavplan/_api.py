@@ -290,22 +290,3 @@ def plan_mission(scenario: Mapping[str, Any], *, time_budget_ms: float | None = 
 def plan_full_knowledge(scenario: Mapping[str, Any], *, time_budget_ms: float | None = None) -> MissionResult:
     """Optimise the whole mission at once with every obstacle known."""
     return MissionResult(_call(_core.plan_mission_json(_scenario(scenario), True, time_budget_ms)))
-
-
-__all__ = [
-    "Aircraft",
-    "DynamicObstacle",
-    "InfeasibleError",
-    "InvalidInputError",
-    "Limits",
-    "MissionResult",
-    "PlanningError",
-    "SolverError",
-    "State",
-    "StaticObstacle",
-    "WindowResult",
-    "defaults",
-    "plan_full_knowledge",
-    "plan_mission",
-    "plan_window",
-]

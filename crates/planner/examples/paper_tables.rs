@@ -44,6 +44,11 @@ fn main() {
             gaps.push((value(&rh) - value(&fk)) / value(&rh) * 100.0);
         }
         let mean = gaps.iter().sum::<f64>() / gaps.len().max(1) as f64;
-        println!("  {:<6}: mean gap {mean:.2}% over {} arriving fields {:?}", objective.name(), gaps.len(), gaps.iter().map(|g| format!("{g:.1}")).collect::<Vec<_>>());
+        println!(
+            "  {:<6}: mean gap {mean:.2}% over {} arriving fields {:?}",
+            objective.name(),
+            gaps.len(),
+            gaps.iter().map(|g| format!("{g:.1}")).collect::<Vec<_>>()
+        );
     }
 }

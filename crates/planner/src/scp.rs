@@ -483,6 +483,22 @@ impl Chain {
     }
 }
 
+/// The two SOC rows (b − A x) whose values are `sign`·p(z) + offset-part:
+/// rows of −sign·alpha on the x and y columns, right-hand sides ±offset.
+fn point_rows(p: &AffinePoint, sign: f64) -> [(Vec<(usize, f64)>, f64); 2] {
+    let coeffs = |axis: usize| {
+        p.alpha
+            .iter()
+            .enumerate()
+            .map(|(m, a)| (2 * m + axis, -sign * a))
+            .collect()
+    };
+    [
+        (coeffs(0), sign * p.offset.x),
+        (coeffs(1), sign * p.offset.y),
+    ]
+}
+
 /// Coefficients of n·p(z) for an affine point p.
 fn dot_coeffs<'p>(p: &'p AffinePoint, n: &Vec2) -> impl Iterator<Item = (usize, f64)> + 'p {
     let (nx, ny) = (n.x, n.y);
@@ -849,23 +865,8 @@ impl<'p, 'a> Solver<'p, 'a> {
             for (k, &t) in self.rule.nodes.iter().enumerate() {
                 let d = self.chain.combo(i, derivative_weights(t));
                 let sv = s_base + i * g + k;
-                let rx: Vec<(usize, f64)> = d
-                    .alpha
-                    .iter()
-                    .enumerate()
-                    .map(|(m, a)| (2 * m, -a))
-                    .collect();
-                let ry: Vec<(usize, f64)> = d
-                    .alpha
-                    .iter()
-                    .enumerate()
-                    .map(|(m, a)| (2 * m + 1, -a))
-                    .collect();
-                rows.soc(vec![
-                    (vec![(sv, -1.0)], 0.0),
-                    (rx, d.offset.x),
-                    (ry, d.offset.y),
-                ]);
+                let [rx, ry] = point_rows(&d, 1.0);
+                rows.soc(vec![(vec![(sv, -1.0)], 0.0), rx, ry]);
             }
             let sl = slack();
             slacks.push(sl);
@@ -902,23 +903,8 @@ impl<'p, 'a> Solver<'p, 'a> {
                     let d = self.chain.combo(i, derivative_weights(t));
                     let sl = slack();
                     slacks.push(sl);
-                    let rx: Vec<(usize, f64)> = d
-                        .alpha
-                        .iter()
-                        .enumerate()
-                        .map(|(m, a)| (2 * m, -a))
-                        .collect();
-                    let ry: Vec<(usize, f64)> = d
-                        .alpha
-                        .iter()
-                        .enumerate()
-                        .map(|(m, a)| (2 * m + 1, -a))
-                        .collect();
-                    rows.soc(vec![
-                        (vec![(sl, -1.0)], vmax),
-                        (rx, d.offset.x),
-                        (ry, d.offset.y),
-                    ]);
+                    let [rx, ry] = point_rows(&d, 1.0);
+                    rows.soc(vec![(vec![(sl, -1.0)], vmax), rx, ry]);
                 }
                 if let (Some((s0, gr)), false) = (&lin.slowest[i], p.short_last && i + 1 == nseg) {
                     let sl = slack();
@@ -954,22 +940,11 @@ impl<'p, 'a> Solver<'p, 'a> {
         // ℓ_f ≥ |goal − P2_m|.
         if let Some(lfv) = lf {
             let end = &self.chain.points[nseg - 1][2];
-            let rx: Vec<(usize, f64)> = end
-                .alpha
-                .iter()
-                .enumerate()
-                .map(|(m, a)| (2 * m, *a))
-                .collect();
-            let ry: Vec<(usize, f64)> = end
-                .alpha
-                .iter()
-                .enumerate()
-                .map(|(m, a)| (2 * m + 1, *a))
-                .collect();
+            let [(rx, bx), (ry, by)] = point_rows(end, -1.0);
             rows.soc(vec![
                 (vec![(lfv, -1.0)], 0.0),
-                (rx, p.goal.x - end.offset.x),
-                (ry, p.goal.y - end.offset.y),
+                (rx, p.goal.x + bx),
+                (ry, p.goal.y + by),
             ]);
         }
         let nx = next_var;
