@@ -118,6 +118,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     result = {"name": scenario.get("name"), **result}
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
+    if args.plot:
+        from uavplan.plot import plot_mission
+
+        plot_mission(result, scenario, args.plot)
     _print_table(summary_rows(result), sys.stdout)
     return EXIT_OK if result.get("reached_goal") else EXIT_NOT_REACHED
 
@@ -184,6 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", default=None, help="write the full result JSON here")
     pl.add_argument("--full-knowledge", action="store_true", help="optimise with every obstacle known")
     pl.add_argument("--time-budget-ms", type=_positive, default=None, help="wall-clock budget of the mission")
+    pl.add_argument("--plot", default=None, help="also draw the mission to this image (needs the viz extra)")
     pl.set_defaults(func=cmd_plan)
 
     sc = sub.add_parser("scenario", help="write a scenario document")

@@ -45,6 +45,7 @@ from uavplan import InfeasibleError, InvalidInputError, PlanningError
 from uavplan.service import schemas
 from uavplan.service.metrics import CONTENT_TYPE, MetricsMiddleware, Registry
 from uavplan.service.settings import Settings
+from uavplan.service.viewer import mount_viewer
 
 log = logging.getLogger("uavplan.service")
 
@@ -423,6 +424,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def metrics() -> PlainTextResponse:
         return PlainTextResponse(registry.render(), media_type=CONTENT_TYPE)
 
+    mount_viewer(app)
     return app
 
 

@@ -1,0 +1,41 @@
+"""The viewer page: ``GET /`` and ``/static/*``, served from this package (no build step, no CDN).
+
+Call :func:`mount_viewer` on an application made by
+:func:`uavplan.service.app.create_app`::
+
+    from uavplan.service.viewer import mount_viewer
+
+    mount_viewer(app)
+
+The page (``static/index.html``, ``viewer.js``, ``viewer.css``) talks to the
+service's own ``POST /missions`` and ``POST /plan``; it has no other backend.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+
+#: The page's files, inside the installed package.
+STATIC_DIR = Path(__file__).resolve().with_name("static")
+
+
+def mount_viewer(app: FastAPI) -> FastAPI:
+    """Serve the viewer at ``GET /`` and its files under ``/static``; returns ``app``.
+
+    Idempotent: a second call on the same application changes nothing.
+    """
+    if getattr(app.state, "viewer_mounted", False):
+        return app
+    app.state.viewer_mounted = True
+    index = STATIC_DIR / "index.html"
+
+    async def viewer_page() -> FileResponse:
+        return FileResponse(index, media_type="text/html", headers={"Cache-Control": "no-cache"})
+
+    app.add_api_route("/", viewer_page, methods=["GET"], include_in_schema=False)
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    return app

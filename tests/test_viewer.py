@@ -1,0 +1,217 @@
+"""The viewer page in a real headless Chromium (Debian's ``chromium``), driven by Playwright.
+
+A uvicorn on 127.0.0.1 (a free port) serves :func:`uavplan.service.app.create_app` with
+:func:`uavplan.service.viewer.mount_viewer`. The test loads ``GET /``, picks a seed, clicks
+"Plan mission", checks that the path and the metrics appear, steps through the windows
+(buttons and keyboard), checks that an API error is shown plainly, and saves screenshots to
+``tests/artifacts/`` (``viewer.png``: the whole page; ``viewer-figure.png``: the plot only).
+
+Skipped, with the reason, when Playwright for Python or ``/usr/bin/chromium`` is missing.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path(os.environ.get("UAVPLAN_CHROMIUM", "/usr/bin/chromium"))
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
+SEED = "4"
+START_TIMEOUT_S = 30.0
+TIMEOUT_MS = 30_000
+
+sync_api = pytest.importorskip("playwright.sync_api", reason="Playwright for Python is not installed")
+if not CHROMIUM.is_file():
+    pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium)", allow_module_level=True)
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    """A uvicorn serving the service with the viewer; always terminated."""
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("UAVPLAN_")}
+    cmd = [
+        sys.executable,
+        "-m",
+        "uvicorn",
+        "uavplan.service.app:create_app",
+        "--factory",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--log-level",
+        "warning",
+    ]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            if proc.poll() is not None:
+                out = proc.stdout.read().decode(errors="replace") if proc.stdout else ""
+                pytest.fail(f"uvicorn exited with {proc.returncode}:\n{out}")
+            try:
+                with urllib.request.urlopen(base + "/healthz", timeout=2) as r:
+                    if r.status == 200:
+                        break
+            except OSError:
+                pass
+            if time.monotonic() > deadline:
+                pytest.fail(f"uvicorn did not answer /healthz within {START_TIMEOUT_S} s")
+            time.sleep(0.1)
+        yield base
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+        if proc.stdout:
+            proc.stdout.close()
+
+
+@pytest.fixture(scope="module")
+def page(server: str) -> Iterator[object]:
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(
+            executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True, timeout=TIMEOUT_MS
+        )
+        try:
+            context = browser.new_context(viewport={"width": 1600, "height": 920}, device_scale_factor=1)
+            pg = context.new_page()
+            pg.set_default_timeout(TIMEOUT_MS)
+            errors: list[str] = []
+            pg.on("pageerror", lambda e: errors.append(str(e)))
+            pg.goto(server + "/", wait_until="load")
+            pg.wait_for_selector("body[data-ready='true']")
+            pg.js_errors = errors  # type: ignore[attr-defined]
+            yield pg
+        finally:
+            browser.close()
+
+
+def _metric(pg: object, name: str) -> str:
+    return pg.locator(f"td[data-m='{name}']").inner_text()  # type: ignore[attr-defined]
+
+
+def test_plan_step_and_screenshot(page: object) -> None:
+    pg = page
+    expect = sync_api.expect
+    expect(pg).to_have_title("uavplan viewer")
+    # a random field from a seed
+    pg.select_option("#scenario-kind", "random")
+    pg.fill("#seed", SEED)
+    pg.get_by_role("button", name="New scenario").click()
+    expect(pg.locator("#status")).to_contain_text(f"page_random-{SEED}")
+    n_static = pg.locator("#plot circle[data-kind='static']").count()
+    assert 40 <= n_static <= 60
+    pg.select_option("#objective", "length")
+    pg.check("#full-knowledge")
+
+    t0 = time.perf_counter()
+    pg.get_by_role("button", name="Plan mission").click()
+    pg.wait_for_selector("body[data-planned='true']", timeout=120_000)
+    expect(pg.locator("#plan")).to_be_enabled(timeout=120_000)
+    planned_s = time.perf_counter() - t0
+
+    expect(pg.locator("#error")).to_be_hidden()
+    expect(pg.locator("#status")).to_contain_text("reached goal")
+    segments = int(_metric(pg, "segments"))
+    assert segments > 0
+    expect(pg.locator("#plot path.seg")).to_have_count(segments)
+    assert re.fullmatch(r"\d+\.\d\s?m", _metric(pg, "length")), _metric(pg, "length")
+    assert re.fullmatch(r"\d+\.\d\s?s", _metric(pg, "time"))
+    assert re.fullmatch(r"\d+\s?J", _metric(pg, "energy"))
+    assert re.fullmatch(r"\d+\.\d\d\s?m", _metric(pg, "min_clearance"))
+    expect(pg.locator("td[data-fk='length']")).to_have_text(re.compile(r"\d+\.\d\s?m"))
+    expect(pg.locator("#plot path.fk-path")).to_have_count(1)
+    # the path is coloured by speed: every segment's stroke is a cividis colour
+    stroke = pg.locator("#plot path.seg").first.get_attribute("stroke")
+    assert stroke and stroke.startswith("rgb(")
+    windows = pg.locator("#bars rect.bar").count()
+    assert windows >= segments
+
+    # step through the windows: buttons, then keyboard
+    pg.get_by_role("button", name="First window").click()
+    expect(pg.locator("#step-label")).to_have_text(re.compile(rf"window 1 / {windows}\b"))
+    expect(pg.locator("#plot path.lookahead")).to_have_count(1)
+    assert pg.locator("#plot path.seg").count() == 1
+    nxt = pg.get_by_role("button", name="Next window")
+    for k in range(2, min(windows, 5) + 1):
+        nxt.click()
+        expect(pg.locator("#step-label")).to_have_text(re.compile(rf"window {k} / {windows}\b"))
+        expect(pg.locator("#plot path.seg")).to_have_count(k)
+        expect(pg.locator("#plot path.lookahead")).to_have_count(1)
+        assert pg.locator("[data-w='wall']").inner_text().endswith("ms")
+        assert pg.locator("#bars rect.bar.current").count() == 1
+    pg.locator("header").click()
+    pg.keyboard.press("ArrowRight")
+    expect(pg.locator("#step-label")).to_have_text(re.compile(rf"window {min(windows, 5) + 1} / {windows}\b"))
+    pg.get_by_role("button", name="Previous window").click()
+
+    ARTIFACTS.mkdir(exist_ok=True)
+    # a mid-mission window: committed path so far, the look-ahead, the field of view
+    pg.locator("#plot").screenshot(path=str(ARTIFACTS / "viewer-window.png"))
+    pg.locator("header").click()  # no focus ring in the screenshot
+    pg.keyboard.press("End")
+    expect(pg.locator("#step-label")).to_contain_text("whole mission")
+    expect(pg.locator("#plot path.seg")).to_have_count(segments)
+    pg.screenshot(path=str(ARTIFACTS / "viewer.png"), full_page=True)
+    pg.locator("#plot").screenshot(path=str(ARTIFACTS / "viewer-figure.png"))
+    assert (ARTIFACTS / "viewer.png").stat().st_size > 10_000
+    assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
+    assert planned_s < 120
+
+
+def test_moving_obstacles_and_api_error(page: object) -> None:
+    pg = page
+    expect = sync_api.expect
+    pg.select_option("#scenario-kind", "fig10-paper")
+    expect(pg.locator("#plot circle[data-kind='dynamic']")).to_have_count(2)
+    pg.get_by_role("button", name="Plan mission").click()
+    pg.wait_for_selector("body[data-planned='true']", timeout=120_000)
+    expect(pg.locator("#plan")).to_be_enabled(timeout=120_000)
+    expect(pg.locator("#error")).to_be_hidden()
+    assert pg.locator("#plot path.seg").count() > 0
+    assert pg.locator("#plot circle.ghost").count() > 2
+    ARTIFACTS.mkdir(exist_ok=True)
+    pg.locator("#plot").screenshot(path=str(ARTIFACTS / "viewer-figure10.png"))
+
+    # an invalid request: the API's 422 is shown plainly, field and reason
+    pg.fill("#segments", "99")
+    pg.locator("#segments").dispatch_event("change")
+    pg.get_by_role("button", name="Plan mission").click()
+    err = pg.locator("#error")
+    expect(err).to_be_visible()
+    expect(err).to_contain_text("422")
+    expect(err).to_contain_text("segments_per_window")
+    expect(pg.locator("body")).to_have_attribute("data-planned", "false")
+    pg.fill("#segments", "3")
+    pg.locator("#segments").dispatch_event("change")
+    assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
