@@ -320,7 +320,9 @@ fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKin
     let goal_dir = angle_of(&(problem.goal - problem.start));
     let r = config.limits.min_turn_radius.max(1e-6);
     let mut out = Vec::new();
-    for offset in [0.4, -0.4, 0.8, -0.8, 1.2, -1.2, 1.7, -1.7] {
+    for offset in [
+        0.4, -0.4, 0.8, -0.8, 1.2, -1.2, 1.7, -1.7, 2.3, -2.3, 2.9, -2.9,
+    ] {
         for l in [cruise_length(config), config.limits.min_length * 1.02] {
             let max_turn = (l / (2.5 * r)).min(1.0);
             let c = steer(problem, &|_| goal_dir + offset, l, max_turn);
