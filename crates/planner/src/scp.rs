@@ -1082,26 +1082,6 @@ impl<'p, 'a> Solver<'p, 'a> {
                 .zip(&z_new)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            if std::env::var_os("UAVPLAN_TRACE").is_some() && actual < -1.0 {
-                for c in &new_curves {
-                    eprintln!(
-                        "   len={:.4} rk={:.4} ",
-                        c.arc_length(),
-                        c.max_curvature() * p.limits.min_turn_radius
-                    );
-                }
-                eprintln!(
-                    "   hull viol={:.4} screened={:.4}",
-                    lin.hulls
-                        .iter()
-                        .map(|h| h.violation(&new_curves))
-                        .sum::<f64>(),
-                    self.screened_out_violation(&lin, &new_curves)
-                );
-            }
-            if std::env::var_os("UAVPLAN_TRACE").is_some() {
-                eprintln!("it trust={trust:.4} pred={predicted:.3e} act={actual:.3e} ratio={ratio:.3} step={step:.4} hulls={} merit={:.5}", lin.hulls.len(), self.true_merit(&lin, &curves));
-            }
             if ratio >= 0.1 {
                 z = z_new;
                 curves = new_curves;
