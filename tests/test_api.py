@@ -7,7 +7,6 @@ import copy
 import json
 import math
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -27,6 +26,7 @@ from uavplan.service import app as app_module
 from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
+from bench.load import stop_server
 from bench.verifier import verify_mission
 
 PAPER = scenarios.paper_random(1)
@@ -663,15 +663,7 @@ def live_server() -> Iterator[str]:
             pytest.fail("server did not come up")
         yield url
     finally:
-        try:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(timeout=10)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            proc.wait(timeout=5)
+        stop_server(proc)
 
 
 def test_real_uvicorn_serves_a_plan(live_server: str) -> None:

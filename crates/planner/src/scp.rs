@@ -650,7 +650,6 @@ impl<'p, 'a> Solver<'p, 'a> {
                 energy.push(nodes);
             }
         }
-        let _ = z;
         Linearization {
             z_bar: z.to_vec(),
             hulls,
