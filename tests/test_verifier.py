@@ -28,8 +28,10 @@ def brute_min_dist(cp, c, n=20001):
     pts = v.bezier_eval(cp[None], ts)[0]
     d = np.linalg.norm(pts - c, axis=1)
 
+    # Refine the squared distance: it is smooth where the distance itself has
+    # a kink (a curve through the centre), so the bounded search converges.
     def f(t):
-        return float(np.linalg.norm(v.bezier_eval(cp[None], [t])[0, 0] - c))
+        return float(np.sum((v.bezier_eval(cp[None], [t])[0, 0] - c) ** 2))
 
     padded = np.concatenate([[np.inf], d, [np.inf]])
     local = np.nonzero((padded[1:-1] <= padded[:-2]) & (padded[1:-1] <= padded[2:]))[0]
@@ -37,7 +39,15 @@ def brute_min_dist(cp, c, n=20001):
     for k in local[:10]:
         lo, hi = ts[max(k - 1, 0)], ts[min(k + 1, n - 1)]
         res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-        best = min(best, float(res.fun))
+        best = min(best, float(np.sqrt(max(res.fun, 0.0))))
+        # Two nested dense grids as well: resolution ~1e-11 in t, whatever
+        # the bounded search did.
+        for _ in range(2):
+            fine = np.linspace(lo, hi, 2001)
+            dist = np.linalg.norm(v.bezier_eval(cp[None], fine)[0] - c, axis=1)
+            j = int(np.argmin(dist))
+            best = min(best, float(dist[j]))
+            lo, hi = fine[max(j - 1, 0)], fine[min(j + 1, 2000)]
     return best
 
 
