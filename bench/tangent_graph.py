@@ -100,8 +100,11 @@ def _blocked_intervals(circles: np.ndarray) -> list[list[tuple[float, float]]]:
             d = math.hypot(xj - xi, yj - yi)
             if d >= ri + rj:
                 continue  # disjoint or touching
-            if d + ri <= rj:
-                out[i].append((0.0, math.pi))  # i inside j
+            coincident = d < 1e-9 and abs(ri - rj) < 1e-9
+            if d + ri <= rj and (not coincident or i > j):
+                out[i].append((0.0, math.pi))  # i inside j (of twins, the later)
+                continue
+            if coincident:
                 continue
             if d + rj <= ri:
                 continue  # j inside i: does not reach i's boundary

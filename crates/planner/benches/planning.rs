@@ -5,6 +5,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use planner::horizon::{plan_window, StartPolicy, State, WindowRequest};
 use planner::mission::plan_mission;
 use planner::scenario::Scenario;
+use planner::Guidance;
 use std::hint::black_box;
 
 fn mission(c: &mut Criterion) {
@@ -28,32 +29,44 @@ fn window(c: &mut Criterion) {
     let flown = plan_mission(&m, None).expect("valid scenario");
     let mut group = c.benchmark_group("window");
     group.sample_size(20);
-    for policy in [StartPolicy::Paper, StartPolicy::FirstFeasible] {
+    let cases = [
+        (StartPolicy::Paper, Guidance::Paper),
+        (StartPolicy::FirstFeasible, Guidance::Paper),
+        (StartPolicy::FirstFeasible, Guidance::ShortestPath),
+    ];
+    for (policy, guidance) in cases {
         let config = planner::horizon::PlannerConfig {
             start_policy: policy,
+            guidance,
             ..m.config
         };
-        group.bench_function(format!("paper_random_3_window_4_{policy:?}"), |b| {
-            b.iter_batched(
-                || flown.segments[3],
-                |seg| {
-                    let req = WindowRequest {
-                        state: State {
-                            position: seg.curve.p[2],
-                            velocity: Some(seg.end_velocity()),
-                            time: seg.end_time(),
-                        },
-                        goal: m.goal,
-                        field: &m.field,
-                        config: &config,
-                        warm_start: Some(&flown.segments[4..7]),
-                        deadline: None,
-                    };
-                    black_box(plan_window(&req).map(|p| p.segments.len()))
-                },
-                BatchSize::SmallInput,
-            )
-        });
+        // With a guide, the window builds it from every static obstacle of
+        // the request, as `POST /plan` does.
+        group.bench_function(
+            format!("paper_random_3_window_4_{policy:?}_{guidance:?}"),
+            |b| {
+                b.iter_batched(
+                    || flown.segments[3],
+                    |seg| {
+                        let req = WindowRequest {
+                            state: State {
+                                position: seg.curve.p[2],
+                                velocity: Some(seg.end_velocity()),
+                                time: seg.end_time(),
+                            },
+                            goal: m.goal,
+                            field: &m.field,
+                            config: &config,
+                            guide: None,
+                            warm_start: Some(&flown.segments[4..7]),
+                            deadline: None,
+                        };
+                        black_box(plan_window(&req).map(|p| p.segments.len()))
+                    },
+                    BatchSize::SmallInput,
+                )
+            },
+        );
     }
     group.finish();
 }

@@ -1,11 +1,11 @@
 //! The bar on the paper's random fields: arrival rate, exact
 //! violations, per-window latency (median, p99) and mission time (median).
-//! `cargo run --release --example bar -- [fields] [policy: paper|first] [m]`
+//! `cargo run --release --example bar -- [fields] [policy: paper|first] [m] [guidance: paper|shortest_path] [set: paper|dense]`
 use planner::check::{check_chain, Tolerance};
 use planner::horizon::StartPolicy;
 use planner::mission::plan_mission;
 use planner::scenario::Scenario;
-use planner::{Objective, QuadBezier};
+use planner::{Guidance, Objective, QuadBezier};
 
 fn pct(v: &mut [f64], q: f64) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -21,13 +21,25 @@ fn main() {
         StartPolicy::Paper
     };
     let m: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let guidance = args
+        .get(4)
+        .and_then(|s| Guidance::parse(s))
+        .unwrap_or_default();
+    let set = args.get(5).map(String::as_str).unwrap_or("paper");
+    let scenarios: Vec<Scenario> = match set {
+        "dense" => (1..=fields).map(Scenario::dense_random).collect(),
+        "traps" => Scenario::trap_set(),
+        _ => (1..=fields).map(Scenario::paper_random).collect(),
+    };
+    let fields = scenarios.len();
     for objective in [Objective::Length, Objective::Time, Objective::Energy] {
         let (mut reached, mut violations) = (0, 0);
         let mut windows = Vec::new();
         let mut missions = Vec::new();
         let mut solves = Vec::new();
-        for seed in 1..=fields {
-            let mut s = Scenario::paper_random(seed);
+        for base in &scenarios {
+            let mut s = base.clone();
+            s.guidance = guidance;
             s.objective = objective;
             s.start_policy = policy;
             s.segments_per_window = m;
@@ -52,7 +64,7 @@ fn main() {
             solves.extend(r.windows.iter().map(|w| w.stats.solves as f64));
         }
         println!(
-            "{:<7} {policy:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms, solves/window median {} mean {:.1}",
+            "{:<7} {policy:?} {guidance:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms, solves/window median {} mean {:.1}",
             objective.name(),
             pct(&mut windows, 0.5),
             pct(&mut windows, 0.99),

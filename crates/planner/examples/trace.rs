@@ -1,12 +1,24 @@
-//! Per-window trace of one paper field: `cargo run --release --example trace -- SEED [objective]`.
+//! Per-window trace of one field: `cargo run --release --example trace -- SEED|trapK|denseK [objective] [guidance] [first]`.
 use planner::mission::plan_mission;
 use planner::scenario::Scenario;
-use planner::Objective;
+use planner::{Guidance, Objective};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let seed: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let mut s = Scenario::paper_random(seed);
+    let which = args.get(1).map(String::as_str).unwrap_or("1");
+    let mut s = match which.strip_prefix("trap") {
+        Some(k) => Scenario::trap_set()[k.parse::<usize>().unwrap_or(0)].clone(),
+        None => match which.strip_prefix("dense") {
+            Some(k) => Scenario::dense_random(k.parse().unwrap_or(1)),
+            None => Scenario::paper_random(which.parse().unwrap_or(1)),
+        },
+    };
+    if let Some(g) = args.get(3).and_then(|g| Guidance::parse(g)) {
+        s.guidance = g;
+    }
+    if args.get(4).map(String::as_str) == Some("first") {
+        s.start_policy = planner::horizon::StartPolicy::FirstFeasible;
+    }
     s.objective = args
         .get(2)
         .and_then(|s| Objective::parse(s))
@@ -14,8 +26,10 @@ fn main() {
     let r = plan_mission(&s.mission(), None).expect("valid scenario");
     for (w, seg) in r.windows.iter().zip(&r.segments) {
         println!(
-            "win {:>2} {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms len {:.3} win {:?}",
+            "win {:>2} ({:.1},{:.1}) {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms len {:.3} win {:?}",
             w.index,
+            seg.curve.p[0].x,
+            seg.curve.p[0].y,
             w.outcome,
             w.starts_feasible,
             w.starts_tried,

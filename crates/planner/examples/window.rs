@@ -15,6 +15,7 @@ fn main() {
         goal: m.goal,
         field: &m.field,
         config: &m.config,
+        guide: None,
         warm_start: None,
         deadline: None,
     };

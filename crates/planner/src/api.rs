@@ -13,7 +13,7 @@ use crate::mission::{
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
 use crate::scenario::{DynamicObstacleDoc, Scenario, StaticObstacleDoc};
-use crate::{Aircraft, Limits, PlanError};
+use crate::{Aircraft, Guidance, Limits, PlanError};
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
@@ -89,6 +89,7 @@ pub struct WindowRequestDoc {
     pub aircraft: Aircraft,
     pub safety_margin: f64,
     pub start_policy: StartPolicy,
+    pub guidance: Guidance,
     /// The previous window's look-ahead segments.
     pub warm_start: Option<Vec<SegmentDoc>>,
     /// Wall-clock budget, ms; the best feasible plan found by then is returned.
@@ -114,6 +115,7 @@ impl Default for WindowRequestDoc {
             aircraft: c.aircraft,
             safety_margin: c.safety_margin,
             start_policy: c.start_policy,
+            guidance: c.guidance,
             warm_start: None,
             time_budget_ms: None,
         }
@@ -228,6 +230,7 @@ pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError
         field_of_view: doc.field_of_view,
         safety_margin: doc.safety_margin,
         start_policy: doc.start_policy,
+        guidance: doc.guidance,
         ..PlannerConfig::default()
     };
     let warm: Option<Vec<Segment>> = doc.warm_start.as_ref().map(|w| {
@@ -266,6 +269,7 @@ pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError
         goal: v(doc.goal),
         field: &field,
         config: &config,
+        guide: None,
         warm_start: warm.as_deref(),
         deadline: deadline(doc.time_budget_ms)?,
     };

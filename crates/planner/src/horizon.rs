@@ -4,6 +4,7 @@
 use crate::aircraft::Aircraft;
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
+use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::objectives::{CostContext, Objective};
 use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
@@ -25,6 +26,9 @@ pub struct PlannerConfig {
     /// Added to every obstacle radius, m.
     pub safety_margin: f64,
     pub start_policy: StartPolicy,
+    /// Straight-line cost-to-go (the paper) or shortest path around the
+    /// remembered static obstacles.
+    pub guidance: Guidance,
     pub scp: ScpSettings,
 }
 
@@ -38,6 +42,7 @@ impl Default for PlannerConfig {
             field_of_view: None,
             safety_margin: 0.0,
             start_policy: StartPolicy::Paper,
+            guidance: Guidance::Paper,
             scp: ScpSettings::default(),
         }
     }
@@ -166,6 +171,8 @@ pub enum StartKind {
     CurveLeft,
     /// An extra guess at a fixed heading offset from the goal line, rad.
     Fan(f64),
+    /// Following the shortest path around the remembered obstacles.
+    Guide,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -207,6 +214,9 @@ pub struct WindowRequest<'a> {
     pub goal: Vec2,
     pub field: &'a ObstacleField,
     pub config: &'a PlannerConfig,
+    /// The guide built from the remembered map; `None` with shortest-path
+    /// guidance builds one from the request's static obstacles.
+    pub guide: Option<&'a GuideMap>,
     /// A guess to start from, normally the previous window's look-ahead
     /// segments (its plan without the segment just flown). Only its end
     /// points are used, so a stale or inexact guess is harmless.
@@ -232,21 +242,21 @@ fn wrap(a: f64) -> f64 {
 /// middle control points, so the guess is a valid chain by construction.
 fn steer(
     problem: &WindowProblem,
-    target: &dyn Fn(usize) -> f64,
+    target: &dyn Fn(usize, Vec2) -> f64,
     length: f64,
     max_turn: f64,
 ) -> Vec<QuadBezier> {
     let mut p0 = problem.start;
     let mut d_prev = problem
         .start_tangent
-        .unwrap_or_else(|| unit(target(0)) * (0.5 * length));
+        .unwrap_or_else(|| unit(target(0, p0)) * (0.5 * length));
     let mut out = Vec::with_capacity(problem.segments);
     for i in 0..problem.segments {
         let heading = angle_of(&d_prev);
-        let turn = wrap(target(i) - heading).clamp(-max_turn, max_turn);
+        let p1 = p0 + d_prev;
+        let turn = wrap(target(i, p1) - heading).clamp(-max_turn, max_turn);
         let half = (length - d_prev.norm()).clamp(0.3 * length, 0.7 * length);
         let d = unit(heading + turn) * half;
-        let p1 = p0 + d_prev;
         let p2 = p1 + d;
         out.push(QuadBezier::new(p0, p1, p2));
         p0 = p2;
@@ -275,12 +285,19 @@ fn guesses(
     config: &PlannerConfig,
     warm_start: Option<&[Segment]>,
 ) -> Vec<(StartKind, Vec<f64>)> {
-    let goal_dir = angle_of(&(problem.goal - problem.start));
+    let goal_dir = reference_heading(problem);
     let l = cruise_length(config);
     let r = config.limits.min_turn_radius.max(1e-6);
     let max_turn = (l / (2.5 * r)).min(1.0);
     let m = problem.segments as f64;
-    let to_goal = |p: Vec2| angle_of(&(problem.goal - p));
+    let to_goal = |p: Vec2| {
+        let w = if problem.terminal {
+            problem.goal
+        } else {
+            problem.to_go(p).waypoint
+        };
+        angle_of(&(w - p))
+    };
     let mut out = Vec::new();
     if let Some(prev) = warm_start.filter(|p| !p.is_empty()) {
         let mut curves: Vec<QuadBezier> = prev.iter().map(|s| s.curve).collect();
@@ -298,7 +315,20 @@ fn guesses(
         }
         out.push((StartKind::Previous, problem.decision_vector(&curves)));
     }
-    let goal_directed = steer(problem, &|_| goal_dir, l, max_turn);
+    if let (Some(guide), false) = (problem.guide, problem.terminal) {
+        let follow = steer(
+            problem,
+            &|_, p| {
+                guide
+                    .aim(p, l, 0.5 * r)
+                    .map_or(goal_dir, |a| angle_of(&(a - p)))
+            },
+            l,
+            max_turn,
+        );
+        out.push((StartKind::Guide, problem.decision_vector(&follow)));
+    }
+    let goal_directed = steer(problem, &|_, _| goal_dir, l, max_turn);
     out.push((
         StartKind::GoalDirected,
         problem.decision_vector(&goal_directed),
@@ -307,7 +337,7 @@ fn guesses(
     for (kind, side) in [(StartKind::CurveRight, -1.0), (StartKind::CurveLeft, 1.0)] {
         let c = steer(
             problem,
-            &|i| goal_dir + side * quarter * (i as f64 + 1.0) / m,
+            &|i, _| goal_dir + side * quarter * (i as f64 + 1.0) / m,
             l,
             max_turn,
         );
@@ -316,8 +346,19 @@ fn guesses(
     out
 }
 
+/// The heading the paper's guesses are built around: the goal line, or with
+/// a guide the line to its first waypoint.
+fn reference_heading(problem: &WindowProblem) -> f64 {
+    let w = if problem.terminal {
+        problem.goal
+    } else {
+        problem.to_go(problem.start).waypoint
+    };
+    angle_of(&(w - problem.start))
+}
+
 fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKind, Vec<f64>)> {
-    let goal_dir = angle_of(&(problem.goal - problem.start));
+    let goal_dir = reference_heading(problem);
     let r = config.limits.min_turn_radius.max(1e-6);
     let mut out = Vec::new();
     for offset in [
@@ -325,7 +366,7 @@ fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKin
     ] {
         for l in [cruise_length(config), config.limits.min_length * 1.02] {
             let max_turn = (l / (2.5 * r)).min(1.0);
-            let c = steer(problem, &|_| goal_dir + offset, l, max_turn);
+            let c = steer(problem, &|_, _| goal_dir + offset, l, max_turn);
             out.push((StartKind::Fan(offset), problem.decision_vector(&c)));
         }
     }
@@ -339,6 +380,22 @@ struct Best {
     terminal: bool,
     short_last: bool,
     min_clearance: f64,
+}
+
+/// The guide around every static obstacle of `field` (grown by `margin`).
+pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
+    GuideMap::new(
+        goal,
+        field
+            .obstacles
+            .iter()
+            .filter(|o| o.is_static())
+            .map(|o| Circle {
+                center: o.center,
+                radius: o.radius + margin,
+            })
+            .collect(),
+    )
 }
 
 /// Plans one window. Every returned plan has passed the exact check against
@@ -375,7 +432,15 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     );
     let cost = config.cost();
     let start_tangent = req.state.velocity.map(|v| v * (0.5 * dt));
-    let distance = (req.goal - req.state.position).norm();
+    let own_guide;
+    let guide = match (config.guidance, req.guide) {
+        (Guidance::Paper, _) => None,
+        (Guidance::ShortestPath, Some(g)) => Some(g),
+        (Guidance::ShortestPath, None) => {
+            own_guide = guide_for(req.goal, req.field, config.safety_margin);
+            Some(&own_guide)
+        }
+    };
     let base = WindowProblem {
         start: req.state.position,
         start_tangent,
@@ -385,10 +450,16 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         terminal: false,
         short_last: false,
         obstacles: &view.obstacles,
+        guide,
         limits,
         cost,
         settings: config.scp,
     };
+    // The arrival test uses the way round, not the straight line, so a goal
+    // behind a wall is not tried as a terminal window.
+    let distance = base
+        .to_go(req.state.position)
+        .distance_from(req.state.position);
 
     let mut reports = Vec::new();
     let mut stats = ScpStats::default();

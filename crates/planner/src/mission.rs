@@ -4,6 +4,7 @@
 use crate::bezier::{QuadBezier, Vec2};
 use crate::check::{check_chain, Tolerance};
 use crate::error::{invalid, require_finite_point};
+use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::{
     plan_window, PlannerConfig, Segment, StartKind, State, WindowPlan, WindowRequest,
 };
@@ -187,6 +188,62 @@ fn report(
     }
 }
 
+/// What the aircraft has seen so far: every static obstacle that has come
+/// into view, and the guide built around them (with shortest-path guidance).
+/// The guide is rebuilt only when something new appears.
+struct MapMemory<'m> {
+    mission: &'m Mission,
+    seen: Vec<bool>,
+    guide: Option<GuideMap>,
+}
+
+impl<'m> MapMemory<'m> {
+    fn new(mission: &'m Mission) -> Self {
+        MapMemory {
+            mission,
+            seen: vec![false; mission.field.len()],
+            guide: None,
+        }
+    }
+
+    fn observe(&mut self, state: &State) {
+        let config = &self.mission.config;
+        if config.guidance != Guidance::ShortestPath {
+            return;
+        }
+        let field = &self.mission.field;
+        let view = field.in_view(
+            state.position,
+            state.time,
+            config.segments_per_window as f64 * config.limits.segment_time,
+            config.field_of_view(),
+            0.0,
+        );
+        let mut grew = self.guide.is_none();
+        for id in &view.ids {
+            if let Some(k) = field.ids.iter().position(|x| x == id) {
+                if field.obstacles[k].is_static() && !self.seen[k] {
+                    self.seen[k] = true;
+                    grew = true;
+                }
+            }
+        }
+        if grew {
+            let remembered: Vec<Circle> = field
+                .obstacles
+                .iter()
+                .zip(&self.seen)
+                .filter(|(_, seen)| **seen)
+                .map(|(o, _)| Circle {
+                    center: o.center,
+                    radius: o.radius + config.safety_margin,
+                })
+                .collect();
+            self.guide = Some(GuideMap::new(self.mission.goal, remembered));
+        }
+    }
+}
+
 /// Flies the receding horizon from start to goal: each window sees only the
 /// obstacles in its field of view, the first segment is committed, and the
 /// loop ends at the goal or with a status that says why not.
@@ -211,6 +268,7 @@ pub fn plan_mission(
     let stall_limit = 12 + 4 * config.segments_per_window;
     let mut status = MissionStatus::StepBudgetExhausted;
     let mut reason = None;
+    let mut memory = MapMemory::new(mission);
     for index in 0..mission.step_budget() {
         if deadline.is_some_and(|d| Instant::now() >= d) {
             status = MissionStatus::Deadline;
@@ -218,11 +276,13 @@ pub fn plan_mission(
             break;
         }
         let t_window = Instant::now();
+        memory.observe(&state);
         let req = WindowRequest {
             state,
             goal: mission.goal,
             field: &mission.field,
             config,
+            guide: memory.guide.as_ref(),
             warm_start: previous.as_ref().map(|p| &p[1..]),
             deadline,
         };
@@ -414,6 +474,7 @@ pub fn plan_full_knowledge(
             segments: count,
             goal: mission.goal,
             terminal: true,
+            guide: None,
             short_last,
             obstacles: &inflated,
             limits: config.limits,

@@ -79,7 +79,12 @@ impl CostContext {
     /// cost-to-go from its end to `goal` (zero when it ends there).
     pub fn evaluate(&self, curves: &[QuadBezier], goal: Vec2) -> f64 {
         let end = curves.last().map(|c| c.p[2]).unwrap_or(goal);
-        let to_go = (goal - end).norm();
+        self.evaluate_with_to_go(curves, (goal - end).norm())
+    }
+
+    /// Exact objective of a chain plus a cost-to-go of `to_go` metres, scaled
+    /// as the paper scales ℓ_f: by 1/V_max for time, (D/η)_opt for energy.
+    pub fn evaluate_with_to_go(&self, curves: &[QuadBezier], to_go: f64) -> f64 {
         match self.objective {
             Objective::Length => curves.iter().map(|c| c.arc_length()).sum::<f64>() + to_go,
             Objective::Time => curves.len() as f64 * self.segment_time + to_go / self.max_speed,

@@ -3,6 +3,7 @@
 
 use crate::aircraft::Aircraft;
 use crate::bezier::Vec2;
+use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::{PlannerConfig, StartPolicy};
 use crate::limits::Limits;
 use crate::mission::Mission;
@@ -45,6 +46,7 @@ pub struct Scenario {
     pub field_of_view: Option<f64>,
     pub safety_margin: f64,
     pub start_policy: StartPolicy,
+    pub guidance: Guidance,
     pub max_steps: Option<usize>,
 }
 
@@ -65,6 +67,7 @@ impl Default for Scenario {
             field_of_view: config.field_of_view,
             safety_margin: config.safety_margin,
             start_policy: config.start_policy,
+            guidance: config.guidance,
             max_steps: None,
         }
     }
@@ -72,6 +75,41 @@ impl Default for Scenario {
 
 fn v(p: [f64; 2]) -> Vec2 {
     Vec2::new(p[0], p[1])
+}
+
+/// `n` circles with centres uniform in [5, 95]² and radii uniform in
+/// `radii`, each redrawn until it stays `keep_clear` metres off start and goal.
+fn random_circles(
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    radii: (f64, f64),
+    keep_clear: f64,
+    start: [f64; 2],
+    goal: [f64; 2],
+) -> Vec<StaticObstacleDoc> {
+    let mut obstacles = Vec::with_capacity(n);
+    while obstacles.len() < n {
+        let c = [rng.random_range(5.0..95.0), rng.random_range(5.0..95.0)];
+        let r: f64 = rng.random_range(radii.0..radii.1);
+        let clear = |p: [f64; 2]| (v(c) - v(p)).norm() > r + keep_clear;
+        if clear(start) && clear(goal) {
+            obstacles.push(StaticObstacleDoc {
+                center: c,
+                radius: r,
+            });
+        }
+    }
+    obstacles
+}
+
+fn circles_at(centres: &[Vec2], radius: f64) -> Vec<StaticObstacleDoc> {
+    centres
+        .iter()
+        .map(|c| StaticObstacleDoc {
+            center: [c.x, c.y],
+            radius,
+        })
+        .collect()
 }
 
 impl Scenario {
@@ -98,6 +136,7 @@ impl Scenario {
             field_of_view: self.field_of_view,
             safety_margin: self.safety_margin,
             start_policy: self.start_policy,
+            guidance: self.guidance,
             ..PlannerConfig::default()
         }
     }
@@ -122,24 +161,119 @@ impl Scenario {
         let n = rng.random_range(40..=60);
         let start = [0.0, 0.0];
         let goal = [100.0, 100.0];
-        let mut obstacles = Vec::with_capacity(n);
-        while obstacles.len() < n {
-            let c = [rng.random_range(5.0..95.0), rng.random_range(5.0..95.0)];
-            let r: f64 = rng.random_range(4.0..7.0);
-            let clear =
-                |p: [f64; 2]| ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt() > r + 1.0;
-            if clear(start) && clear(goal) {
-                obstacles.push(StaticObstacleDoc {
-                    center: c,
-                    radius: r,
-                });
-            }
-        }
+        let obstacles = random_circles(&mut rng, n, (4.0, 7.0), 1.0, start, goal);
         Scenario {
             name: Some(format!("paper-random-{seed}")),
             start,
             goal,
             static_obstacles: obstacles,
+            ..Scenario::default()
+        }
+    }
+
+    /// A dense field: 80–120 circles of radius 2–5, centres uniform in
+    /// [5, 95]², kept 2 m from start and goal, redrawn until a corridor of
+    /// 1 m clearance joins them (the shortest path around the circles grown
+    /// by 1 m exists). Flyability under the turn and speed limits is not
+    /// checked.
+    pub fn dense_random(seed: u64) -> Scenario {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xD15E);
+        let (start, goal) = ([0.0, 0.0], [100.0, 100.0]);
+        loop {
+            let n = rng.random_range(80..=120);
+            let obstacles = random_circles(&mut rng, n, (2.0, 5.0), 2.0, start, goal);
+            let grown: Vec<Circle> = obstacles
+                .iter()
+                .map(|o| Circle {
+                    center: v(o.center),
+                    radius: o.radius + 1.0,
+                })
+                .collect();
+            if GuideMap::new(v(goal), grown).cost_to_go(v(start)).is_some() {
+                return Scenario {
+                    name: Some(format!("dense-random-{seed}")),
+                    start,
+                    goal,
+                    static_obstacles: obstacles,
+                    ..Scenario::default()
+                };
+            }
+        }
+    }
+
+    /// A U of overlapping circles (radius 3, 4 m apart) across the straight
+    /// line, opening toward the start: `width` between the arms, `depth`
+    /// along the line, its mouth at the middle of the mission. The paper's
+    /// straight-line cost-to-go leads straight into it.
+    pub fn u_trap(width: f64, depth: f64) -> Scenario {
+        let (start, goal) = ([0.0, 0.0], [100.0, 100.0]);
+        let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
+        let across = Vec2::new(-along.y, along.x);
+        let mouth = Vec2::new(50.0, 50.0) - along * (0.25 * depth);
+        let mut centres = Vec::new();
+        let mut line = |a: Vec2, b: Vec2| {
+            let n = ((b - a).norm() / 4.0).ceil().max(1.0) as usize;
+            for k in 0..=n {
+                let c = a + (b - a) * (k as f64 / n as f64);
+                if centres.iter().all(|q: &Vec2| (q - c).norm() > 1e-9) {
+                    centres.push(c);
+                }
+            }
+        };
+        let half = 0.5 * width;
+        let (l0, r0) = (mouth + across * half, mouth - across * half);
+        let (l1, r1) = (l0 + along * depth, r0 + along * depth);
+        line(l0, l1);
+        line(r0, r1);
+        line(l1, r1);
+        Scenario {
+            name: Some(format!("u-trap-{width:.0}x{depth:.0}")),
+            start,
+            goal,
+            static_obstacles: circles_at(&centres, 3.0),
+            ..Scenario::default()
+        }
+    }
+
+    /// The trap scenarios of the guidance study: U-traps of several sizes
+    /// and walls with a gap near one end.
+    pub fn trap_set() -> Vec<Scenario> {
+        let mut out: Vec<Scenario> = [
+            (16.0, 12.0),
+            (24.0, 16.0),
+            (30.0, 20.0),
+            (40.0, 25.0),
+            (50.0, 30.0),
+        ]
+        .into_iter()
+        .map(|(w, d)| Scenario::u_trap(w, d))
+        .collect();
+        out.extend([6.0, 8.0, 12.0].map(Scenario::wall_with_gap));
+        out
+    }
+
+    /// A wall of overlapping circles across the straight line, 100 m long,
+    /// with one gap of `gap` metres (edge to edge) near one end.
+    pub fn wall_with_gap(gap: f64) -> Scenario {
+        let (start, goal) = ([0.0, 0.0], [100.0, 100.0]);
+        let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
+        let across = Vec2::new(-along.y, along.x);
+        let middle = Vec2::new(50.0, 50.0);
+        let r = 3.0;
+        let gap_at = 38.0;
+        let mut centres = Vec::new();
+        let mut s: f64 = -50.0;
+        while s <= 50.0 {
+            if (s - gap_at).abs() >= 0.5 * gap + r {
+                centres.push(middle + across * s);
+            }
+            s += 4.0;
+        }
+        Scenario {
+            name: Some(format!("wall-gap-{gap:.0}")),
+            start,
+            goal,
+            static_obstacles: circles_at(&centres, r),
             ..Scenario::default()
         }
     }

@@ -11,6 +11,7 @@
 
 use crate::bezier::{cross, sub_curve_weights, QuadBezier, Vec2};
 use crate::check::{check_chain, Tolerance, Verdict};
+use crate::guidance::{GuideMap, ToGo};
 use crate::limits::Limits;
 use crate::objectives::{energy_density_derivatives, CostContext, Objective};
 use crate::obstacles::Obstacle;
@@ -79,6 +80,9 @@ pub struct WindowProblem<'a> {
     /// The last segment may be shorter than ℓ_min (arrival fallback).
     pub short_last: bool,
     pub obstacles: &'a [Obstacle],
+    /// Shortest-path cost-to-go around the remembered static obstacles;
+    /// `None` scores the rest of the way by the straight line, as the paper.
+    pub guide: Option<&'a GuideMap>,
     pub limits: Limits,
     pub cost: CostContext,
     pub settings: ScpSettings,
@@ -244,9 +248,25 @@ impl<'a> WindowProblem<'a> {
         1e-3 / self.limits.max_speed()
     }
 
+    /// The cost-to-go from `x`: the guide's when there is one and it reaches
+    /// the goal, else the straight line.
+    pub fn to_go(&self, x: Vec2) -> ToGo {
+        self.guide.and_then(|g| g.cost_to_go(x)).unwrap_or(ToGo {
+            waypoint: self.goal,
+            rest: 0.0,
+            circle: None,
+        })
+    }
+
     /// The exact objective, in objective units, as the mission reports it.
     pub fn exact_objective(&self, curves: &[QuadBezier]) -> f64 {
-        self.cost.evaluate(curves, self.goal)
+        let end = curves.last().map(|c| c.p[2]).unwrap_or(self.start);
+        let to_go = if self.terminal {
+            (self.goal - end).norm()
+        } else {
+            self.to_go(end).distance_from(end)
+        };
+        self.cost.evaluate_with_to_go(curves, to_go)
     }
 
     pub fn verify(&self, curves: &[QuadBezier]) -> Verdict {
@@ -342,6 +362,9 @@ struct Linearization {
     slowest: Vec<Option<(f64, Vec<f64>)>>,
     /// Energy model per segment and node: (ū, s̄, h, h', H).
     energy: Vec<Vec<EnergyNode>>,
+    /// The cost-to-go model: distance to the waypoint seen from the current
+    /// end point, plus the guide's rest from there.
+    to_go: ToGo,
 }
 
 /// Sparse rows for Clarabel's `A x + s = b, s ∈ K`.
@@ -660,6 +683,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             curvature_dirs,
             slowest,
             energy,
+            to_go: p.to_go(curves.last().map(|c| c.p[2]).unwrap_or(p.start)),
         }
     }
 
@@ -680,7 +704,12 @@ impl<'p, 'a> Solver<'p, 'a> {
                 self.rule.integrate(|t| c.derivative(t).norm()) + lin.length_correction[i]
             })
             .collect();
-        let to_go = (p.goal - curves.last().map(|c| c.p[2]).unwrap_or(p.start)).norm();
+        let end = curves.last().map(|c| c.p[2]).unwrap_or(p.start);
+        let to_go = if p.terminal {
+            0.0
+        } else {
+            lin.to_go.distance_from(end)
+        };
         match p.cost.objective {
             Objective::Length => f += model_len.iter().sum::<f64>() + to_go,
             Objective::Time => {
@@ -757,7 +786,13 @@ impl<'p, 'a> Solver<'p, 'a> {
                 let sub = o
                     .relative_curve(&curves[s.segment], t0, dt)
                     .sub_curve(s.u0, s.u1);
-                (o.radius + p.settings.radius_margin - sub.closest_to_origin().0).max(0.0)
+                let radius = o.radius + p.settings.radius_margin;
+                // The curve lies in its hull: a hull clear of the circle
+                // settles it without the exact closest approach.
+                if triangle_closest_to_origin(&sub.p).norm() >= radius {
+                    return 0.0;
+                }
+                (radius - sub.closest_to_origin().0).max(0.0)
             })
             .sum()
     }
@@ -936,14 +971,16 @@ impl<'p, 'a> Solver<'p, 'a> {
                 rows.leq(c, h.normal.dot(&(q_l.offset - h.offsets[l])) - h.radius);
             }
         }
-        // ℓ_f ≥ |goal − P2_m|.
+        // ℓ_f ≥ |w − P2_m|, w the cost-to-go waypoint (the goal itself
+        // without a guide); the guide's rest beyond w is a constant here.
         if let Some(lfv) = lf {
             let end = &self.chain.points[nseg - 1][2];
             let [(rx, bx), (ry, by)] = point_rows(end, -1.0);
+            let w = lin.to_go.waypoint;
             rows.soc(vec![
                 (vec![(lfv, -1.0)], 0.0),
-                (rx, p.goal.x + bx),
-                (ry, p.goal.y + by),
+                (rx, w.x + bx),
+                (ry, w.y + by),
             ]);
         }
         let nx = next_var;

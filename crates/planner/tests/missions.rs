@@ -128,6 +128,7 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         goal: Vec2::new(100.0, 100.0),
         field: &field,
         config: &config,
+        guide: None,
         warm_start: None,
         deadline: None,
     };
@@ -182,6 +183,7 @@ proptest! {
             goal: Vec2::new(100.0, 100.0),
             field: &field,
             config: &config,
+            guide: None,
             warm_start: None,
             deadline: None,
         };

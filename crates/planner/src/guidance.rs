@@ -1,0 +1,682 @@
+//! Global guidance: the exact shortest-path distance to the goal around the
+//! remembered static circles, used as the cost-to-go in place of the paper's
+//! straight line so that the receding horizon stops walking into concavities.
+//!
+//! The shortest path from a point to the goal that avoids open discs is made
+//! of straight segments tangent to the discs and arcs of their boundaries.
+//! [`GuideMap`] builds that tangent graph once per map (goal-to-circle
+//! tangents, the four bitangents of every pair, arcs between neighbouring
+//! tangent points that no other disc covers) and runs Dijkstra from the goal,
+//! so every tangent point knows its distance to go. A query from an arbitrary
+//! point then only needs its own tangents: [`GuideMap::cost_to_go`].
+//!
+//! Turn radius and speed limits are ignored, so the distance is a lower
+//! bound on what the aircraft can fly; moving obstacles are ignored, as they
+//! will have moved by the time the aircraft gets there.
+
+use crate::bezier::Vec2;
+use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::f64::consts::{PI, TAU};
+
+/// How a window scores the way from its last point to the goal.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Guidance {
+    /// The straight-line distance ℓ_f, exactly as the paper.
+    #[default]
+    Paper,
+    /// The shortest-path distance around the remembered static obstacles.
+    ShortestPath,
+}
+
+impl Guidance {
+    pub fn parse(name: &str) -> Option<Guidance> {
+        match name {
+            "paper" => Some(Guidance::Paper),
+            "shortest_path" => Some(Guidance::ShortestPath),
+            _ => None,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Guidance::Paper => "paper",
+            Guidance::ShortestPath => "shortest_path",
+        }
+    }
+}
+
+/// Penetration a tangent segment may have into a disc: it touches the disc
+/// it is tangent to, and rounding must not cut that edge.
+const TOUCH: f64 = 1e-7;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Circle {
+    pub center: Vec2,
+    pub radius: f64,
+}
+
+/// Circles hashed into square cells, so that a segment is tested only
+/// against the circles near it. Each circle is registered in every cell its
+/// bounding box, grown by half a cell, overlaps; a segment is sampled at
+/// most one cell apart, so each of its points lies within half a cell of a
+/// sample and every circle it could enter is found from the samples' cells.
+#[derive(Debug, Clone)]
+struct Grid {
+    origin: Vec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    cells: Vec<Vec<u32>>,
+}
+
+impl Grid {
+    fn new(circles: &[Circle]) -> Grid {
+        let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+        let mut hi = -lo;
+        let mut mean_r = 0.0;
+        for c in circles {
+            lo = lo.inf(&(c.center - Vec2::repeat(c.radius)));
+            hi = hi.sup(&(c.center + Vec2::repeat(c.radius)));
+            mean_r += c.radius / circles.len().max(1) as f64;
+        }
+        if circles.is_empty() {
+            return Grid {
+                origin: Vec2::zeros(),
+                cell: 1.0,
+                nx: 0,
+                ny: 0,
+                cells: Vec::new(),
+            };
+        }
+        let span = hi - lo;
+        // About one circle per cell, but never a grid of more than 256² cells.
+        let cell = (2.0 * mean_r).max(span.x.max(span.y) / 256.0).max(1e-6);
+        let origin = lo - Vec2::repeat(cell);
+        let nx = ((span.x / cell).ceil() as usize + 2).max(1);
+        let ny = ((span.y / cell).ceil() as usize + 2).max(1);
+        let mut grid = Grid {
+            origin,
+            cell,
+            nx,
+            ny,
+            cells: vec![Vec::new(); nx * ny],
+        };
+        for (k, c) in circles.iter().enumerate() {
+            let grow = c.radius + 0.5 * cell;
+            let (i0, j0) = grid.clamped(c.center - Vec2::repeat(grow));
+            let (i1, j1) = grid.clamped(c.center + Vec2::repeat(grow));
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    grid.cells[j * nx + i].push(k as u32);
+                }
+            }
+        }
+        grid
+    }
+
+    fn clamped(&self, p: Vec2) -> (usize, usize) {
+        let q = (p - self.origin) / self.cell;
+        (
+            (q.x.floor().max(0.0) as usize).min(self.nx - 1),
+            (q.y.floor().max(0.0) as usize).min(self.ny - 1),
+        )
+    }
+
+    /// Circles registered in the cell of `p`, if `p` is on the grid.
+    fn at(&self, p: Vec2) -> &[u32] {
+        let q = (p - self.origin) / self.cell;
+        if q.x < 0.0 || q.y < 0.0 || q.x >= self.nx as f64 || q.y >= self.ny as f64 {
+            return &[];
+        }
+        &self.cells[q.y as usize * self.nx + q.x as usize]
+    }
+}
+
+/// Angle of `v` in [0, 2π).
+fn angle(v: Vec2) -> f64 {
+    v.y.atan2(v.x).rem_euclid(TAU)
+}
+
+fn on_circle(c: &Circle, a: f64) -> Vec2 {
+    c.center + Vec2::new(a.cos(), a.sin()) * c.radius
+}
+
+/// Angles of the two tangent points from `p` on `c`; `None` from inside.
+fn point_tangents(p: Vec2, c: &Circle) -> Option<[f64; 2]> {
+    let v = p - c.center;
+    let d = v.norm();
+    if d < c.radius - TOUCH {
+        return None;
+    }
+    let base = v.y.atan2(v.x);
+    let alpha = (c.radius / d.max(1e-300)).min(1.0).acos();
+    Some([
+        (base + alpha).rem_euclid(TAU),
+        (base - alpha).rem_euclid(TAU),
+    ])
+}
+
+/// Angular intervals (centre, half-width) of a circle's boundary that other
+/// discs cover; a half-width of π means the whole circle is covered.
+fn blocked_intervals(circles: &[Circle], i: usize) -> Vec<(f64, f64)> {
+    let ci = circles[i];
+    let mut out = Vec::new();
+    for (j, cj) in circles.iter().enumerate() {
+        if j == i {
+            continue;
+        }
+        let d = (cj.center - ci.center).norm();
+        if d >= ci.radius + cj.radius {
+            continue;
+        }
+        // Of two coincident discs only the later one counts as covered, or
+        // both would be and the boundary they share would vanish.
+        let coincident = d < 1e-9 && (ci.radius - cj.radius).abs() < 1e-9;
+        if d + ci.radius <= cj.radius && (!coincident || i > j) {
+            out.push((0.0, PI));
+            continue;
+        }
+        if coincident {
+            continue;
+        }
+        if d + cj.radius <= ci.radius {
+            continue;
+        }
+        let cos = (ci.radius * ci.radius + d * d - cj.radius * cj.radius) / (2.0 * ci.radius * d);
+        out.push((angle(cj.center - ci.center), cos.clamp(-1.0, 1.0).acos()));
+    }
+    out
+}
+
+/// Whether the counter-clockwise arc from `from` by `sweep` ≥ 0 avoids every
+/// open blocked interval.
+fn arc_free(from: f64, sweep: f64, blocks: &[(f64, f64)]) -> bool {
+    let tol = 1e-12;
+    blocks.iter().all(|&(centre, half)| {
+        if half >= PI {
+            return false;
+        }
+        let lo = (centre - half - from).rem_euclid(TAU);
+        !(lo < sweep - tol || lo + 2.0 * half > TAU + tol)
+    })
+}
+
+/// The cost-to-go of a point: the straight leg to `waypoint`, then `rest`
+/// metres along the guide from there. `|x − waypoint| + rest` bounds the
+/// shortest-path distance from above for any x that sees the waypoint, and
+/// equals it at the queried point: a convex model the SCP can use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToGo {
+    pub waypoint: Vec2,
+    pub rest: f64,
+    /// The circle the waypoint lies on; `None` when it is the goal.
+    pub circle: Option<usize>,
+}
+
+impl ToGo {
+    pub fn distance_from(&self, x: Vec2) -> f64 {
+        (x - self.waypoint).norm() + self.rest
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Queued(f64, usize);
+
+impl PartialEq for Queued {
+    fn eq(&self, o: &Self) -> bool {
+        self.0 == o.0
+    }
+}
+impl Eq for Queued {}
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Queued {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0)
+    }
+}
+
+/// The tangent graph of a set of static circles, solved toward one goal.
+#[derive(Debug, Clone)]
+pub struct GuideMap {
+    goal: Vec2,
+    circles: Vec<Circle>,
+    grid: Grid,
+    blocks: Vec<Vec<(f64, f64)>>,
+    /// Per circle, its reachable tangent points: (angle, distance to go),
+    /// sorted by angle.
+    rim: Vec<Vec<(f64, f64)>>,
+    /// The goal lies inside a circle: no guide exists.
+    goal_covered: bool,
+}
+
+impl GuideMap {
+    pub fn new(goal: Vec2, circles: Vec<Circle>) -> GuideMap {
+        let circles: Vec<Circle> = circles.into_iter().filter(|c| c.radius > 0.0).collect();
+        let grid = Grid::new(&circles);
+        let blocks = (0..circles.len())
+            .map(|i| blocked_intervals(&circles, i))
+            .collect();
+        let mut map = GuideMap {
+            goal,
+            goal_covered: false,
+            rim: vec![Vec::new(); circles.len()],
+            circles,
+            grid,
+            blocks,
+        };
+        map.goal_covered = map.covering(goal).is_some();
+        if !map.goal_covered {
+            map.solve();
+        }
+        map
+    }
+
+    pub fn goal(&self) -> Vec2 {
+        self.goal
+    }
+
+    pub fn circles(&self) -> &[Circle] {
+        &self.circles
+    }
+
+    /// A disc whose interior contains `p`.
+    fn covering(&self, p: Vec2) -> Option<usize> {
+        self.grid.at(p).iter().map(|&k| k as usize).find(|&k| {
+            let c = &self.circles[k];
+            (p - c.center).norm() < c.radius - TOUCH
+        })
+    }
+
+    /// The segment a→b enters no disc's interior.
+    pub fn segment_clear(&self, a: Vec2, b: Vec2) -> bool {
+        if self.circles.is_empty() {
+            return true;
+        }
+        let d = b - a;
+        let len = d.norm();
+        let n = (len / self.grid.cell).ceil().max(1.0) as usize;
+        let dd = len * len;
+        let mut last: &[u32] = &[];
+        for s in 0..=n {
+            let cell = self.grid.at(a + d * (s as f64 / n as f64));
+            if std::ptr::eq(cell, last) {
+                continue;
+            }
+            last = cell;
+            for &k in cell {
+                let c = &self.circles[k as usize];
+                let t = if dd > 0.0 {
+                    ((c.center - a).dot(&d) / dd).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                if (a + d * t - c.center).norm() < c.radius - TOUCH {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    fn solve(&mut self) {
+        // Node 0 is the goal; the others are tangent points (circle, angle).
+        let mut nodes: Vec<(usize, f64)> = vec![(usize::MAX, 0.0)];
+        let mut edges: Vec<(usize, usize, f64)> = Vec::new();
+        let add = |nodes: &mut Vec<(usize, f64)>, c: usize, a: f64| {
+            nodes.push((c, a));
+            nodes.len() - 1
+        };
+        let circles = self.circles.clone();
+        for (i, c) in circles.iter().enumerate() {
+            if let Some(angles) = point_tangents(self.goal, c) {
+                for a in angles {
+                    let t = on_circle(c, a);
+                    if self.segment_clear(self.goal, t) {
+                        let k = add(&mut nodes, i, a);
+                        edges.push((0, k, (t - self.goal).norm()));
+                    }
+                }
+            }
+        }
+        for i in 0..circles.len() {
+            let ci = circles[i];
+            for (j, cj) in circles.iter().enumerate().skip(i + 1) {
+                let v = cj.center - ci.center;
+                let d = v.norm();
+                if d <= (ci.radius - cj.radius).abs() {
+                    continue;
+                }
+                let phi = v.y.atan2(v.x);
+                let outer = ((ci.radius - cj.radius) / d).clamp(-1.0, 1.0).acos();
+                let mut pairs = vec![(phi + outer, phi + outer), (phi - outer, phi - outer)];
+                if d > ci.radius + cj.radius {
+                    let inner = ((ci.radius + cj.radius) / d).acos();
+                    pairs.push((phi + inner, phi + inner + PI));
+                    pairs.push((phi - inner, phi - inner + PI));
+                }
+                for (ai, aj) in pairs {
+                    let (ai, aj) = (ai.rem_euclid(TAU), aj.rem_euclid(TAU));
+                    let (pi, pj) = (on_circle(&ci, ai), on_circle(cj, aj));
+                    if self.segment_clear(pi, pj) {
+                        let u = add(&mut nodes, i, ai);
+                        let w = add(&mut nodes, j, aj);
+                        edges.push((u, w, (pj - pi).norm()));
+                    }
+                }
+            }
+        }
+        let mut by_circle: Vec<Vec<(f64, usize)>> = vec![Vec::new(); circles.len()];
+        for (k, &(c, a)) in nodes.iter().enumerate().skip(1) {
+            by_circle[c].push((a, k));
+        }
+        for (c, items) in by_circle.iter_mut().enumerate() {
+            items.sort_by(|x, y| x.0.total_cmp(&y.0));
+            let m = items.len();
+            if m < 2 {
+                continue;
+            }
+            for idx in 0..m {
+                let (a0, k0) = items[idx];
+                let (a1, k1) = items[(idx + 1) % m];
+                let sweep = (a1 - a0).rem_euclid(TAU);
+                if m == 2 && idx == 1 && sweep == 0.0 {
+                    continue;
+                }
+                if arc_free(a0, sweep, &self.blocks[c]) {
+                    edges.push((k0, k1, circles[c].radius * sweep));
+                }
+            }
+        }
+        let mut adjacency: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nodes.len()];
+        for &(u, v, w) in &edges {
+            adjacency[u].push((v, w));
+            adjacency[v].push((u, w));
+        }
+        let mut dist = vec![f64::INFINITY; nodes.len()];
+        dist[0] = 0.0;
+        let mut heap = BinaryHeap::from([Queued(0.0, 0)]);
+        while let Some(Queued(du, u)) = heap.pop() {
+            if du > dist[u] {
+                continue;
+            }
+            for &(v, w) in &adjacency[u] {
+                if du + w < dist[v] {
+                    dist[v] = du + w;
+                    heap.push(Queued(du + w, v));
+                }
+            }
+        }
+        for (items, rim) in by_circle.iter().zip(self.rim.iter_mut()) {
+            rim.extend(
+                items
+                    .iter()
+                    .filter(|(_, k)| dist[*k].is_finite())
+                    .map(|&(a, k)| (a, dist[k])),
+            );
+        }
+    }
+
+    /// Distance to go from tangent point `a` on circle `c`, leaving along the
+    /// arc to the nearest reachable tangent point on either side.
+    fn along_rim(&self, c: usize, a: f64) -> f64 {
+        let rim = &self.rim[c];
+        if rim.is_empty() {
+            return f64::INFINITY;
+        }
+        let r = self.circles[c].radius;
+        let idx = rim.partition_point(|(x, _)| *x < a);
+        let (a_next, d_next) = rim[idx % rim.len()];
+        let (a_prev, d_prev) = rim[(idx + rim.len() - 1) % rim.len()];
+        let mut best = f64::INFINITY;
+        let ccw = (a_next - a).rem_euclid(TAU);
+        if arc_free(a, ccw, &self.blocks[c]) {
+            best = best.min(r * ccw + d_next);
+        }
+        let cw = (a - a_prev).rem_euclid(TAU);
+        if arc_free(a_prev, cw, &self.blocks[c]) {
+            best = best.min(r * cw + d_prev);
+        }
+        best
+    }
+
+    /// The shortest-path cost-to-go from `x`, with its first waypoint.
+    /// From inside a disc, the way out is radial to its boundary. `None`
+    /// when the goal cannot be reached around the circles.
+    pub fn cost_to_go(&self, x: Vec2) -> Option<ToGo> {
+        if self.goal_covered {
+            return None;
+        }
+        match self.covering(x) {
+            None => self.query_outside(x),
+            Some(k) => {
+                let c = &self.circles[k];
+                let out = x - c.center;
+                let dir = if out.norm() > 1e-12 {
+                    out / out.norm()
+                } else {
+                    Vec2::new(1.0, 0.0)
+                };
+                let p = c.center + dir * (c.radius + 2.0 * TOUCH);
+                let from_p = self.query_outside(p)?;
+                Some(ToGo {
+                    waypoint: p,
+                    rest: from_p.distance_from(p),
+                    circle: Some(k),
+                })
+            }
+        }
+    }
+
+    fn query_outside(&self, x: Vec2) -> Option<ToGo> {
+        if self.covering(x).is_some() {
+            return None;
+        }
+        let mut candidates: Vec<(f64, ToGo)> = vec![(
+            (self.goal - x).norm(),
+            ToGo {
+                waypoint: self.goal,
+                rest: 0.0,
+                circle: None,
+            },
+        )];
+        for (k, c) in self.circles.iter().enumerate() {
+            let Some(angles) = point_tangents(x, c) else {
+                continue;
+            };
+            for a in angles {
+                let rest = self.along_rim(k, a);
+                if rest.is_finite() {
+                    let t = on_circle(c, a);
+                    candidates.push((
+                        (t - x).norm() + rest,
+                        ToGo {
+                            waypoint: t,
+                            rest,
+                            circle: Some(k),
+                        },
+                    ));
+                }
+            }
+        }
+        // The cheapest candidate whose straight leg is clear is the answer:
+        // test the legs in order of cost, usually only a few.
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        candidates
+            .into_iter()
+            .find(|(_, to_go)| self.segment_clear(x, to_go.waypoint))
+            .map(|(_, to_go)| to_go)
+    }
+
+    /// The point the guide heads for from `x`, held `clearance` off the
+    /// waypoint's circle and at least `lookahead` ahead, for steering a guess.
+    pub fn aim(&self, x: Vec2, lookahead: f64, clearance: f64) -> Option<Vec2> {
+        let to_go = self.cost_to_go(x)?;
+        let Some(k) = to_go.circle else {
+            return Some(to_go.waypoint);
+        };
+        let c = &self.circles[k];
+        let normal = (to_go.waypoint - c.center) / c.radius;
+        let leg = to_go.waypoint - x;
+        let ahead = if leg.norm() > 1e-9 {
+            leg / leg.norm()
+        } else {
+            Vec2::new(-normal.y, normal.x)
+        };
+        let aim = to_go.waypoint + normal * clearance;
+        let short = (lookahead - leg.norm()).max(0.0);
+        Some(aim + ahead * short)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn circle(x: f64, y: f64, r: f64) -> Circle {
+        Circle {
+            center: Vec2::new(x, y),
+            radius: r,
+        }
+    }
+
+    #[test]
+    fn free_space_is_the_straight_line() {
+        let map = GuideMap::new(Vec2::new(10.0, 0.0), vec![circle(0.0, 20.0, 3.0)]);
+        let to_go = map.cost_to_go(Vec2::zeros()).expect("reachable");
+        assert_eq!(to_go.waypoint, Vec2::new(10.0, 0.0));
+        assert!((to_go.distance_from(Vec2::zeros()) - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_circle_across_the_line_matches_the_closed_form() {
+        // From (−d, 0) to (d, 0) around a circle of radius r at the origin:
+        // two tangents of √(d² − r²) and an arc of r(π − 2 acos(r/d)).
+        let (d, r) = (10.0, 4.0);
+        let map = GuideMap::new(Vec2::new(d, 0.0), vec![circle(0.0, 0.0, r)]);
+        let to_go = map.cost_to_go(Vec2::new(-d, 0.0)).expect("reachable");
+        let want = 2.0 * (d * d - r * r).sqrt() + r * (PI - 2.0 * (r / d).acos());
+        assert!((to_go.distance_from(Vec2::new(-d, 0.0)) - want).abs() < 1e-9);
+        assert!(to_go.circle == Some(0));
+    }
+
+    #[test]
+    fn a_wall_of_overlapping_circles_is_walked_around_its_end() {
+        // Circles at x = 0, y = −20..20 step 4, radius 3: the way from
+        // (−10, 1) to (10, 0) is tangent to the end cap at (0, ±20), over its
+        // arc, and tangent back down.
+        let wall: Vec<Circle> = (-5..=5).map(|k| circle(0.0, 4.0 * k as f64, 3.0)).collect();
+        let map = GuideMap::new(Vec2::new(10.0, 0.0), wall);
+        let (x, goal) = (Vec2::new(-10.0, 1.0), Vec2::new(10.0, 0.0));
+        let to_go = map.cost_to_go(x).expect("reachable");
+        let (cap, r) = (Vec2::new(0.0, 20.0), 3.0);
+        let (dx, dg) = ((cap - x).norm(), (cap - goal).norm());
+        let leave = angle(x - cap) - (r / dx).acos();
+        let join = angle(goal - cap) + (r / dg).acos() - TAU;
+        let want = (dx * dx - r * r).sqrt() + (dg * dg - r * r).sqrt() + r * (leave - join);
+        assert!(
+            (to_go.distance_from(x) - want).abs() < 1e-9,
+            "{} vs {want}",
+            to_go.distance_from(x)
+        );
+        assert!(map.segment_clear(x, to_go.waypoint));
+        assert_eq!(to_go.circle, Some(10));
+    }
+
+    #[test]
+    fn coincident_twins_keep_their_boundary() {
+        let one = GuideMap::new(Vec2::new(10.0, 0.0), vec![circle(0.0, 0.0, 4.0)]);
+        let twins = GuideMap::new(
+            Vec2::new(10.0, 0.0),
+            vec![circle(0.0, 0.0, 4.0), circle(0.0, 0.0, 4.0)],
+        );
+        let x = Vec2::new(-10.0, 0.0);
+        let d1 = one.cost_to_go(x).expect("reachable").distance_from(x);
+        let d2 = twins.cost_to_go(x).expect("reachable").distance_from(x);
+        assert!((d1 - d2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_enclosed_goal_has_no_guide() {
+        let ring: Vec<Circle> = (0..24)
+            .map(|k| {
+                let a = k as f64 * TAU / 24.0;
+                circle(20.0 * a.cos(), 20.0 * a.sin(), 4.0)
+            })
+            .collect();
+        let map = GuideMap::new(Vec2::zeros(), ring);
+        assert!(map.cost_to_go(Vec2::new(40.0, 0.0)).is_none());
+        assert!(map.cost_to_go(Vec2::new(3.0, 1.0)).is_some());
+    }
+
+    /// Brute force on a fine visibility grid gives an upper bound on the true
+    /// geodesic, which the guide (exact) must not exceed.
+    fn grid_geodesic(map: &GuideMap, from: Vec2, step: f64, lo: f64, hi: f64) -> f64 {
+        let n = ((hi - lo) / step) as usize + 1;
+        let pt = |i: usize, j: usize| Vec2::new(lo + i as f64 * step, lo + j as f64 * step);
+        let mut pts: Vec<Vec2> = vec![from, map.goal];
+        for j in 0..n {
+            for i in 0..n {
+                let p = pt(i, j);
+                if map.covering(p).is_none() {
+                    pts.push(p);
+                }
+            }
+        }
+        let mut dist = vec![f64::INFINITY; pts.len()];
+        dist[0] = 0.0;
+        let mut heap = BinaryHeap::from([Queued(0.0, 0)]);
+        let reach = 3.0 * step;
+        while let Some(Queued(du, u)) = heap.pop() {
+            if du > dist[u] {
+                continue;
+            }
+            for v in 0..pts.len() {
+                let w = (pts[v] - pts[u]).norm();
+                if (w <= reach || v == 1 || u == 0)
+                    && du + w < dist[v]
+                    && map.segment_clear(pts[u], pts[v])
+                {
+                    dist[v] = du + w;
+                    heap.push(Queued(du + w, v));
+                }
+            }
+        }
+        dist[1]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// The guide distance is a lower bound that a dense visibility grid
+        /// approaches from above, and its first leg is clear.
+        #[test]
+        fn guide_distance_is_exact_against_a_grid(
+            raw in proptest::collection::vec((5.0..35.0f64, 5.0..35.0f64, 2.0..5.0f64), 1..7),
+        ) {
+            let circles: Vec<Circle> = raw.iter().map(|&(x, y, r)| circle(x, y, r)).collect();
+            let goal = Vec2::new(40.0, 40.0);
+            let start = Vec2::new(0.0, 0.0);
+            let map = GuideMap::new(goal, circles);
+            let exact = map.cost_to_go(start).map(|t| {
+                prop_assert!(map.segment_clear(start, t.waypoint));
+                Ok(t.distance_from(start))
+            });
+            let brute = grid_geodesic(&map, start, 1.0, -6.0, 46.0);
+            match exact {
+                Some(e) => {
+                    let e = e?;
+                    prop_assert!(e <= brute + 1e-6, "guide {} above a real path {}", e, brute);
+                    prop_assert!(brute <= e * 1.04 + 0.5, "guide {} far below grid path {}", e, brute);
+                }
+                None => prop_assert!(brute.is_infinite()),
+            }
+        }
+    }
+}
