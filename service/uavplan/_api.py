@@ -243,6 +243,8 @@ def plan_window(
     field_of_view: float | None = None,
     aircraft: Aircraft | Mapping[str, Any] | None = None,
     safety_margin: float = 0.0,
+    start_policy: str | None = None,
+    guidance: str | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
     time_budget_ms: float | None = None,
 ) -> WindowResult:
@@ -251,6 +253,12 @@ def plan_window(
     Raises ``InvalidInputError`` (a ``ValueError``) naming the bad field, and
     ``InfeasibleError`` when no plan clears every obstacle in view within the
     limits. A returned plan has passed the planner's exact check.
+
+    ``start_policy``: ``"paper"`` (all three starts, best kept) or
+    ``"first_feasible"``. ``guidance``: ``"paper"`` (straight-line cost-to-go)
+    or ``"shortest_path"`` (around every static obstacle given, which then
+    acts as the remembered map; only those in the field of view constrain
+    the window). ``None`` takes the planner's default.
     """
     doc: dict[str, Any] = {
         "state": _plain(state),
@@ -268,6 +276,10 @@ def plan_window(
         doc["field_of_view"] = field_of_view
     if aircraft is not None:
         doc["aircraft"] = _plain(aircraft)
+    if start_policy is not None:
+        doc["start_policy"] = start_policy
+    if guidance is not None:
+        doc["guidance"] = guidance
     if warm_start is not None:
         ws = _plain(warm_start)
         doc["warm_start"] = [s if isinstance(s, dict) else {"control_points": s} for s in ws]

@@ -12,6 +12,27 @@ fn pct(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() as f64 - 1.0) * q).round() as usize]
 }
 
+/// Experiment knobs: BAR_TRUST, BAR_TRUST0, BAR_TOL, BAR_ITERS, BAR_LOITER override the
+/// SCP settings.
+fn tune(scp: &mut planner::scp::ScpSettings) {
+    let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = get("BAR_TRUST") {
+        scp.max_trust_radius = v;
+    }
+    if let Some(v) = get("BAR_TRUST0") {
+        scp.initial_trust_radius = v;
+    }
+    if let Some(v) = get("BAR_TOL") {
+        scp.tolerance = v;
+    }
+    if let Some(v) = get("BAR_LOITER") {
+        scp.loiter_weight = v;
+    }
+    if let Some(v) = get("BAR_ITERS") {
+        scp.max_iterations = v as usize;
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let fields: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(100);
@@ -37,14 +58,24 @@ fn main() {
         let mut windows = Vec::new();
         let mut missions = Vec::new();
         let mut solves = Vec::new();
+        let mut failed: Vec<String> = Vec::new();
         for base in &scenarios {
             let mut s = base.clone();
             s.guidance = guidance;
             s.objective = objective;
             s.start_policy = policy;
             s.segments_per_window = m;
-            let r = plan_mission(&s.mission(), None).expect("valid scenario");
+            let mut mission = s.mission();
+            tune(&mut mission.config.scp);
+            let r = plan_mission(&mission, None).expect("valid scenario");
             reached += r.reached_goal() as usize;
+            if !r.reached_goal() {
+                failed.push(format!(
+                    "{}:{:?}",
+                    s.name.clone().unwrap_or_default(),
+                    r.status
+                ));
+            }
             let curves: Vec<QuadBezier> = r.segments.iter().map(|x| x.curve).collect();
             let short = r
                 .segments
@@ -72,5 +103,8 @@ fn main() {
             pct(&mut solves, 0.5),
             solves.iter().sum::<f64>() / solves.len() as f64
         );
+        if !failed.is_empty() {
+            println!("  failed: {}", failed.join(" "));
+        }
     }
 }

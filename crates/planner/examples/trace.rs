@@ -26,7 +26,7 @@ fn main() {
     let r = plan_mission(&s.mission(), None).expect("valid scenario");
     for (w, seg) in r.windows.iter().zip(&r.segments) {
         println!(
-            "win {:>2} ({:.1},{:.1}) {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms len {:.3} win {:?}",
+            "win {:>2} ({:.1},{:.1}) {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms len {:.3} win {:?} hold {:?}",
             w.index,
             seg.curve.p[0].x,
             seg.curve.p[0].y,
@@ -38,7 +38,8 @@ fn main() {
             w.stats.max_rows,
             w.wall_time_ms,
             seg.length(),
-            w.winning_start
+            w.winning_start,
+            w.room_to_hold
         );
     }
     println!("{:?} {:?}", r.status, r.metrics);

@@ -380,6 +380,8 @@ pub struct DefaultsDoc {
     pub max_segments_per_window: usize,
     pub objective: Objective,
     pub safety_margin: f64,
+    pub start_policy: StartPolicy,
+    pub guidance: Guidance,
     pub optimal_speed: f64,
     pub optimal_energy_per_metre: f64,
 }
@@ -394,6 +396,8 @@ pub fn defaults() -> DefaultsDoc {
         max_segments_per_window: crate::horizon::MAX_SEGMENTS_PER_WINDOW,
         objective: c.objective,
         safety_margin: c.safety_margin,
+        start_policy: c.start_policy,
+        guidance: c.guidance,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
     }

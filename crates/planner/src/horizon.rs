@@ -194,6 +194,9 @@ pub struct WindowPlan {
     pub reaches_goal: bool,
     /// The last segment is shorter than ℓ_min (the arrival fallback).
     pub short_last: bool,
+    /// The plan reaches the goal or ends with room to hold (a clear loiter
+    /// circle); false when only plans that may lead into a pocket were found.
+    pub room_to_hold: bool,
     pub objective_value: f64,
     pub winning_start: StartKind,
     pub starts: Vec<StartReport>,
@@ -373,8 +376,38 @@ fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKin
     out
 }
 
+/// Whether the chain ends where the aircraft could hold: a circle of the
+/// loiter radius, tangent to the final heading on either side, clear of every
+/// static obstacle in view. A plan that ends without one may have flown into
+/// a pocket that no later window can leave, so such plans are kept only
+/// when nothing better is found. A heuristic, not a proof of recursive
+/// feasibility: moving obstacles and unseen ones are not considered.
+fn ends_with_room_to_hold(
+    curves: &[QuadBezier],
+    obstacles: &[crate::Obstacle],
+    radius: f64,
+) -> bool {
+    let Some(last) = curves.last() else {
+        return true;
+    };
+    let d = last.derivative(1.0);
+    if d.norm() < 1e-9 {
+        return false;
+    }
+    let normal = Vec2::new(-d.y, d.x) / d.norm();
+    [1.0, -1.0].iter().any(|side| {
+        let centre = last.p[2] + normal * (side * radius);
+        obstacles
+            .iter()
+            .filter(|o| o.is_static())
+            .all(|o| (o.center - centre).norm() >= o.radius + radius)
+    })
+}
+
 struct Best {
     curves: Vec<QuadBezier>,
+    /// Terminal, or ends with room to hold (see `ends_with_room_to_hold`).
+    safe: bool,
     objective: f64,
     kind: StartKind,
     terminal: bool,
@@ -454,6 +487,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         limits,
         cost,
         settings: config.scp,
+        loiter_radius: Some(limits.loiter_radius()),
     };
     // The arrival test uses the way round, not the straight line, so a goal
     // behind a wall is not tried as a terminal window.
@@ -465,6 +499,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     let mut stats = ScpStats::default();
     let mut best: Option<Best> = None;
     let mut deadline_reached = false;
+    let loiter = limits.loiter_radius();
     let solve = |problem: &WindowProblem,
                  starts: Vec<(StartKind, Vec<f64>)>,
                  stop_at_first: bool,
@@ -484,6 +519,9 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             stats.solver_failures += outcome.stats.solver_failures;
             stats.max_rows = stats.max_rows.max(outcome.stats.max_rows);
             let feasible = outcome.verdict.is_feasible();
+            let safe = feasible
+                && (problem.terminal
+                    || ends_with_room_to_hold(&outcome.curves, problem.obstacles, loiter));
             // Compare across arrival choices on the exact objective; the time
             // objective of an arriving window is its segment count.
             reports.push(StartReport {
@@ -493,20 +531,20 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 objective: outcome.objective,
                 stats: outcome.stats,
             });
-            if feasible
-                && best
-                    .as_ref()
-                    .is_none_or(|b| outcome.objective < b.objective - 1e-12)
-            {
+            let better = |b: &Best| {
+                (safe && !b.safe) || (safe == b.safe && outcome.objective < b.objective - 1e-12)
+            };
+            if feasible && best.as_ref().is_none_or(better) {
                 *best = Some(Best {
                     curves: outcome.curves,
+                    safe,
                     objective: outcome.objective,
                     kind,
                     terminal: problem.terminal,
                     short_last: problem.short_last,
                     min_clearance: outcome.verdict.min_clearance,
                 });
-                if stop_at_first {
+                if stop_at_first && safe {
                     return;
                 }
             }
@@ -530,6 +568,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                     segments: k,
                     terminal: true,
                     short_last,
+                    loiter_radius: None,
                     ..base.clone()
                 };
                 // Arrival windows are cheap to get right: stop at the first
@@ -550,7 +589,8 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             }
         }
     }
-    if best.is_none() && !deadline_reached {
+    let unsettled = |b: &Option<Best>| b.as_ref().is_none_or(|b| !b.safe);
+    if unsettled(&best) && !deadline_reached {
         let starts = guesses(&base, config, req.warm_start);
         solve(
             &base,
@@ -561,12 +601,16 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             &mut stats,
             &mut deadline_reached,
         );
-        if best.is_none() && !deadline_reached {
+        if unsettled(&best) && !deadline_reached {
             // Many extra starts, each given fewer iterations: a rescue that
             // needs more is rarely found by a fan guess anyway.
             let fan = WindowProblem {
                 settings: ScpSettings {
-                    max_iterations: base.settings.max_iterations.min(12),
+                    max_iterations: base.settings.max_iterations.min(if best.is_some() {
+                        6
+                    } else {
+                        12
+                    }),
                     ..base.settings
                 },
                 ..base.clone()
@@ -612,6 +656,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         segments,
         reaches_goal: best.terminal,
         short_last: best.short_last,
+        room_to_hold: best.safe,
         objective_value: best.objective,
         winning_start: best.kind,
         starts: reports,

@@ -41,6 +41,26 @@ impl Limits {
         self.max_length / self.segment_time
     }
 
+    /// The radius of a holding circle the aircraft can fly with segments of
+    /// ℓ_min: a quadratic Bézier spanning an arc of angle θ = ℓ/R between
+    /// tangents has peak curvature 1/(R cos(θ/2)), so R cos(ℓ_min/2R) must
+    /// reach r_turn; 5% more leaves a little room to change speed on the way in.
+    pub fn loiter_radius(&self) -> f64 {
+        let r = self.min_turn_radius;
+        let l = self.min_length;
+        let reach = |big_r: f64| big_r * (l / (2.0 * big_r)).cos();
+        let (mut lo, mut hi) = ((l / std::f64::consts::PI).max(r), r + l);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if reach(mid) >= r {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        1.05 * hi
+    }
+
     pub(crate) fn validate(&self) -> Result<(), crate::PlanError> {
         use crate::error::{invalid, require_finite, require_positive};
         require_positive("limits.segment_time", self.segment_time)?;

@@ -64,6 +64,8 @@ pub struct WindowReport {
     pub starts_tried: usize,
     pub starts_feasible: usize,
     pub winning_start: Option<StartKind>,
+    /// The plan flown reaches the goal or ends with room to hold.
+    pub room_to_hold: Option<bool>,
     pub obstacles_in_view: usize,
     pub wall_time_ms: f64,
     pub reason: Option<String>,
@@ -182,6 +184,7 @@ fn report(
             .map(|p| p.starts.iter().filter(|s| s.feasible).count())
             .unwrap_or(0),
         winning_start: plan.map(|p| p.winning_start),
+        room_to_hold: plan.map(|p| p.room_to_hold),
         obstacles_in_view: plan.map(|p| p.obstacles_in_view).unwrap_or(0),
         wall_time_ms: wall,
         reason,
@@ -475,6 +478,7 @@ pub fn plan_full_knowledge(
             goal: mission.goal,
             terminal: true,
             guide: None,
+            loiter_radius: None,
             short_last,
             obstacles: &inflated,
             limits: config.limits,
@@ -527,6 +531,7 @@ pub fn plan_full_knowledge(
             starts_tried: 1,
             starts_feasible: 1,
             winning_start: Some(StartKind::Previous),
+            room_to_hold: None,
             obstacles_in_view: inflated.len(),
             wall_time_ms: wall,
             reason: None,

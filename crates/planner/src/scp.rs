@@ -45,6 +45,10 @@ pub struct ScpSettings {
     pub turn_margin_relative: f64,
     /// Stop when the model predicts less decrease than this (scaled units).
     pub tolerance: f64,
+    /// Soft preference for windows that end with room to hold: merit per
+    /// metre by which the holding circle at the window's end cuts into a
+    /// static obstacle. Zero turns it off.
+    pub loiter_weight: f64,
 }
 
 impl Default for ScpSettings {
@@ -62,6 +66,7 @@ impl Default for ScpSettings {
             length_margin: 1e-6,
             turn_margin_relative: 2e-5,
             tolerance: 1e-3,
+            loiter_weight: 0.5,
         }
     }
 }
@@ -86,6 +91,9 @@ pub struct WindowProblem<'a> {
     pub limits: Limits,
     pub cost: CostContext,
     pub settings: ScpSettings,
+    /// Radius of the holding circle the window's end should leave room for
+    /// (soft, see `ScpSettings::loiter_weight`); `None` for no preference.
+    pub loiter_radius: Option<f64>,
 }
 
 /// Counters that the window and mission reports aggregate.
@@ -365,6 +373,52 @@ struct Linearization {
     /// The cost-to-go model: distance to the waypoint seen from the current
     /// end point, plus the guide's rest from there.
     to_go: ToGo,
+    loiter: Option<LoiterModel>,
+}
+
+/// The holding circle at the window's end, linearised: its centre
+/// c = P2 + side·R·J·v̂ (v = P2 − P1 of the last segment, J the quarter turn)
+/// as c̄ + G (z − z̄), and the static obstacles it may come near.
+struct LoiterModel {
+    side: f64,
+    radius: f64,
+    centre: Vec2,
+    /// ∂c/∂z: rows for c_x and c_y.
+    gradient: [Vec<f64>; 2],
+    /// (obstacle centre, obstacle radius, unit normal from it to c̄).
+    near: Vec<(Vec2, f64, Vec2)>,
+}
+
+impl LoiterModel {
+    fn centre_at(&self, dz: &[f64]) -> Vec2 {
+        let dot = |g: &[f64]| g.iter().zip(dz).map(|(a, b)| a * b).sum::<f64>();
+        self.centre + Vec2::new(dot(&self.gradient[0]), dot(&self.gradient[1]))
+    }
+
+    /// The model's intrusion: the largest half-plane violation at `dz`.
+    fn model_violation(&self, dz: &[f64]) -> f64 {
+        let c = self.centre_at(dz);
+        self.near
+            .iter()
+            .map(|(o, r, n)| (self.radius + r - n.dot(&(c - o))).max(0.0))
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The holding circle's centre on `side` of the chain's end heading.
+fn loiter_centre(last: &QuadBezier, side: f64, radius: f64) -> Option<Vec2> {
+    let v = last.p[2] - last.p[1];
+    let n = v.norm();
+    (n > 1e-9).then(|| last.p[2] + Vec2::new(-v.y, v.x) * (side * radius / n))
+}
+
+/// How far the holding circle at `centre` cuts into the static obstacles.
+fn loiter_intrusion(obstacles: &[Obstacle], centre: Vec2, radius: f64) -> f64 {
+    obstacles
+        .iter()
+        .filter(|o| o.is_static())
+        .map(|o| (o.radius + radius - (o.center - centre).norm()).max(0.0))
+        .fold(0.0, f64::max)
 }
 
 /// Sparse rows for Clarabel's `A x + s = b, s ∈ K`.
@@ -684,7 +738,65 @@ impl<'p, 'a> Solver<'p, 'a> {
             slowest,
             energy,
             to_go: p.to_go(curves.last().map(|c| c.p[2]).unwrap_or(p.start)),
+            loiter: self.loiter_model(curves, trust),
         }
+    }
+
+    fn loiter_model(&self, curves: &[QuadBezier], trust: f64) -> Option<LoiterModel> {
+        let p = self.problem;
+        let radius = p.loiter_radius.filter(|_| p.settings.loiter_weight > 0.0)?;
+        let last = curves.last()?;
+        // The side with less intrusion now is the one to keep clear.
+        let (side, centre) = [1.0, -1.0]
+            .into_iter()
+            .filter_map(|side| loiter_centre(last, side, radius).map(|c| (side, c)))
+            .min_by(|a, b| {
+                loiter_intrusion(p.obstacles, a.1, radius).total_cmp(&loiter_intrusion(
+                    p.obstacles,
+                    b.1,
+                    radius,
+                ))
+            })?;
+        let v = last.p[2] - last.p[1];
+        let n = v.norm();
+        let u = v / n;
+        // d(J v̂)/dv = J (I − v̂ v̂ᵀ) / |v|, J = [[0, −1], [1, 0]].
+        let m = nalgebra::Matrix2::new(0.0, -1.0, 1.0, 0.0)
+            * (nalgebra::Matrix2::identity() - u * u.transpose())
+            * (side * radius / n);
+        let a2 = nalgebra::Matrix2::identity() + m;
+        let a1 = -m;
+        let seg = curves.len() - 1;
+        let (p1, p2) = (&self.chain.points[seg][1], &self.chain.points[seg][2]);
+        let nz = 2 * self.chain.nv;
+        let mut gradient = [vec![0.0; nz], vec![0.0; nz]];
+        for k in 0..self.chain.nv {
+            let block = a2 * p2.alpha[k] + a1 * p1.alpha[k];
+            for (row, g) in gradient.iter_mut().enumerate() {
+                g[2 * k] = block[(row, 0)];
+                g[2 * k + 1] = block[(row, 1)];
+            }
+        }
+        // Each free point moves at most √2·Δ, the leg v by twice that.
+        let reach = std::f64::consts::SQRT_2 * trust * (1.0 + 2.0 * radius / n) + 1.0;
+        let near = p
+            .obstacles
+            .iter()
+            .filter(|o| o.is_static())
+            .filter_map(|o| {
+                let d = centre - o.center;
+                let dist = d.norm();
+                (dist - o.radius - radius <= reach && dist > 1e-9)
+                    .then(|| (o.center, o.radius, d / dist))
+            })
+            .collect();
+        Some(LoiterModel {
+            side,
+            radius,
+            centre,
+            gradient,
+            near,
+        })
     }
 
     /// The model's value (objective + penalty), a function of z alone.
@@ -749,7 +861,11 @@ impl<'p, 'a> Solver<'p, 'a> {
             viol += h.violation(curves);
         }
         viol += self.screened_out_violation(lin, curves);
-        f / scale + mu * viol
+        let loiter = lin
+            .loiter
+            .as_ref()
+            .map_or(0.0, |l| l.model_violation(&dz) * p.settings.loiter_weight);
+        f / scale + mu * viol + loiter
     }
 
     fn speed_violation_model(
@@ -833,7 +949,14 @@ impl<'p, 'a> Solver<'p, 'a> {
             viol += h.violation(curves);
         }
         viol += self.screened_out_violation(lin, curves);
-        f / self.objective_scale() + mu * viol
+        let loiter = lin.loiter.as_ref().map_or(0.0, |l| {
+            curves
+                .last()
+                .and_then(|last| loiter_centre(last, l.side, l.radius))
+                .map_or(0.0, |c| loiter_intrusion(p.obstacles, c, l.radius))
+                * p.settings.loiter_weight
+        });
+        f / self.objective_scale() + mu * viol + loiter
     }
 
     fn objective_scale(&self) -> f64 {
@@ -982,6 +1105,23 @@ impl<'p, 'a> Solver<'p, 'a> {
                 (rx, w.x + bx),
                 (ry, w.y + by),
             ]);
+        }
+        // The holding circle's centre clear of nearby static obstacles, soft:
+        // one slack for the deepest intrusion, priced by the loiter weight.
+        if let Some(l) = lin.loiter.as_ref().filter(|l| !l.near.is_empty()) {
+            let sl = slack();
+            rows.leq([(sl, -1.0)], 0.0);
+            q.push((sl, p.settings.loiter_weight));
+            let gz = |g: &[f64]| g.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum::<f64>();
+            let base = l.centre - Vec2::new(gz(&l.gradient[0]), gz(&l.gradient[1]));
+            for (o, r, n) in &l.near {
+                // n·(base + G z − o) ≥ R + r − s
+                let mut c: Vec<(usize, f64)> = (0..nz)
+                    .map(|j| (j, -(n.x * l.gradient[0][j] + n.y * l.gradient[1][j])))
+                    .collect();
+                c.push((sl, -1.0));
+                rows.leq(c, n.dot(&(base - o)) - l.radius - r);
+            }
         }
         let nx = next_var;
         for &sl in &slacks {

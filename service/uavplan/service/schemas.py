@@ -37,6 +37,8 @@ MAX_SAMPLES = 100_000
 MAX_SEGMENTS: int = int(DEFAULTS["max_segments_per_window"])
 
 Objective = Literal["length", "time", "energy"]
+StartPolicy = Literal["paper", "first_feasible"]
+GuidanceMode = Literal["paper", "shortest_path"]
 
 
 def _num(**constraints: float) -> Any:
@@ -145,6 +147,11 @@ class PlanRequest(Strict):
     )
     aircraft: Aircraft = Field(default_factory=Aircraft)
     safety_margin: NonNegLength = DEFAULTS["safety_margin"]
+    start_policy: StartPolicy = DEFAULTS["start_policy"]
+    guidance: GuidanceMode = Field(
+        default=DEFAULTS["guidance"],
+        description="shortest_path: cost-to-go around every static obstacle sent (the remembered map)",
+    )
     warm_start: list[WarmSegment] | None = Field(default=None, max_length=MAX_SEGMENTS)
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
@@ -177,6 +184,8 @@ class PlanRequest(Strict):
             "field_of_view": d.get("field_of_view"),
             "aircraft": d["aircraft"],
             "safety_margin": d["safety_margin"],
+            "start_policy": d["start_policy"],
+            "guidance": d["guidance"],
             "warm_start": d.get("warm_start"),
         }
 
@@ -196,7 +205,8 @@ class Scenario(Strict):
     aircraft: Aircraft = Field(default_factory=Aircraft)
     field_of_view: PositiveLength | None = None
     safety_margin: NonNegLength = DEFAULTS["safety_margin"]
-    start_policy: Literal["paper", "first_feasible"] | None = None
+    start_policy: StartPolicy = DEFAULTS["start_policy"]
+    guidance: GuidanceMode = DEFAULTS["guidance"]
     max_steps: Count | None = Field(default=None, ge=1, le=100_000)
 
     @field_validator("start_velocity")

@@ -61,6 +61,7 @@
       limits: { ...LIMITS },
       segments_per_window: Number($("segments").value) || 3,
       objective: $("objective").value,
+      guidance: $("guidance").value,
     };
   }
 
@@ -230,6 +231,7 @@
     doc.goal = doc.goal || GOAL.slice();
     doc.limits = { ...LIMITS, ...(doc.limits || {}) };
     if (doc.objective) $("objective").value = doc.objective;
+    if (doc.guidance) $("guidance").value = doc.guidance;
     if (doc.segments_per_window) $("segments").value = doc.segments_per_window;
     state.scenario = doc;
     invalidate();
@@ -252,6 +254,7 @@
   function scenarioForRequest() {
     const doc = JSON.parse(JSON.stringify(state.scenario));
     doc.objective = $("objective").value;
+    doc.guidance = $("guidance").value;
     doc.segments_per_window = Math.floor(Number($("segments").value));
     return doc;
   }
@@ -333,6 +336,7 @@
       static_obstacles: doc.static_obstacles,
       dynamic_obstacles: doc.dynamic_obstacles,
       objective: r.objective || $("objective").value,
+      guidance: doc.guidance || $("guidance").value,
       limits: doc.limits,
       segments: Math.floor(Number($("segments").value)),
     };
@@ -950,6 +954,7 @@
     });
     $("seed").addEventListener("change", () => { clearError(); newScenario(); });
     $("objective").addEventListener("change", () => { if (state.scenario) state.scenario.objective = $("objective").value; invalidate(); });
+    $("guidance").addEventListener("change", () => { if (state.scenario) state.scenario.guidance = $("guidance").value; invalidate(); });
     $("segments").addEventListener("change", () => { if (state.scenario) state.scenario.segments_per_window = Math.floor(Number($("segments").value)); invalidate(); });
     $("plan").addEventListener("click", planMission);
     $("full-knowledge").addEventListener("change", toggleFullKnowledge);
