@@ -21,6 +21,7 @@ import numpy as np
 import uavplan
 from uavplan import scenarios
 
+from bench import ompl_baseline
 from bench.slsqp_baseline import BaselineConfig
 from bench.slsqp_baseline import plan_mission as slsqp_plan_mission
 from bench.tangent_graph import scenario_bound
@@ -56,6 +57,9 @@ class Config:
     fig7_seeds: tuple[int, ...] = (1, 2)
     fig7_m: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
     table1_objectives: tuple[str, ...] = OBJECTIVES
+    ompl_fields: int = 100  # study 7, paper fields 1..n (length objective's set)
+    ompl_time_budget_s: float = 1.0  # study 7, per field
+    ompl_planner: str = "RRTstar"
     quick: bool = False
 
     @classmethod
@@ -77,6 +81,8 @@ class Config:
             fk_objectives=("length",),
             fig7_seeds=(1,),
             fig7_m=(1, 2, 3),
+            ompl_fields=2,
+            ompl_time_budget_s=0.1,
             quick=True,
         )
 
@@ -628,6 +634,101 @@ def study_figure7(run: Runner, cfg: Config) -> dict[str, Any]:
     return {"rows": rows}
 
 
+# ---------------------------------------------------------------------------
+# Study 7: OMPL's RRT* (sampling-based reference, polylines)
+# ---------------------------------------------------------------------------
+
+
+def study_ompl(run: Runner, cfg: Config, progress: Progress | None = None) -> dict[str, Any]:
+    """OMPL on paper fields 1..``ompl_fields``, its polylines checked by the verifier,
+    against the tangent-graph bound and our planner's length-objective missions on the same fields."""
+    seeds = _fields(cfg.ompl_fields)
+    ocfg = {"planner": cfg.ompl_planner, "time_budget_s": cfg.ompl_time_budget_s}
+    if not ompl_baseline.available():
+        return {"available": False, "config": ocfg, "fields": seeds, "per_field": [], "summary": None}
+    oc = ompl_baseline.OmplConfig(planner=cfg.ompl_planner, time_budget_s=cfg.ompl_time_budget_s)
+    ocfg.update({"bounds": list(oc.bounds), "seed": oc.seed, "version": _ompl_version()})
+    per_field = []
+    for s in seeds:
+        doc = scenario("paper", s, "length")
+        b = scenario_bound(doc)
+        lb = b.length if b.found else float("nan")
+        r = ompl_baseline.plan_scenario(doc, oc)
+        row: dict[str, Any] = {
+            "seed": s,
+            "success": r.success,
+            "status": r.status,
+            "length_m": r.length if r.success else None,
+            "bound_m": lb,
+            "ratio": (r.length / lb) if r.success and math.isfinite(lb) else None,
+            "planning_time_s": r.planning_time_s,
+            "first_solution_s": r.first_solution_s,
+            "iterations": r.iterations,
+            "motion_checks": r.motion_checks,
+        }
+        if r.success:
+            v = ompl_baseline.verify_polyline(r.polyline, doc)
+            row.update(
+                {
+                    "verifier_min_clearance": v["min_clearance"],
+                    "violations": v["violations"],
+                    "segments": v["segments"],
+                    "corners": v["corners"],
+                    "max_turn_deg": v["max_turn_deg"],
+                    "polyline": r.polyline.tolist(),  # full precision: clearances can be tiny
+                }
+            )
+        for pol in POLICIES:
+            x = run.mission("paper", s, "length", pol)
+            ok = x.reached and math.isfinite(lb)
+            row[f"ours_{pol}_ratio"] = (x.metrics["length"] / lb) if ok else None
+        per_field.append(row)
+        if progress is not None:
+            progress.step(f"ompl paper-{s}")
+    solved = [r for r in per_field if r["success"]]
+    ratios = [r["ratio"] for r in solved if r["ratio"] is not None]
+    compare = {}
+    for pol in POLICIES:
+        both = [r for r in solved if r["ratio"] is not None and r[f"ours_{pol}_ratio"] is not None]
+        compare[pol] = {
+            "fields": len(both),
+            "ompl_ratio_median": med(r["ratio"] for r in both),
+            "ours_ratio_median": med(r[f"ours_{pol}_ratio"] for r in both),
+            "ours_shorter": sum(1 for r in both if r[f"ours_{pol}_ratio"] < r["ratio"]),
+        }
+    summary = {
+        "fields": len(per_field),
+        "solved": len(solved),
+        "success_rate": len(solved) / len(per_field) if per_field else None,
+        "paths_with_violations": sum(1 for r in solved if r["violations"]),
+        "violations": sum(len(r["violations"]) for r in solved),
+        "min_clearance": min((r["verifier_min_clearance"] for r in solved), default=None),
+        "ratio_median": med(ratios),
+        "ratio_p90": pct(ratios, 90),
+        "ratio_max": max(ratios, default=None),
+        "planning_time_median_s": med(r["planning_time_s"] for r in per_field),
+        "first_solution_median_s": med(r["first_solution_s"] for r in solved),
+        "first_solution_max_s": max((r["first_solution_s"] for r in solved), default=None),
+        "iterations_median": med(r["iterations"] for r in per_field),
+        "paths_with_corners": sum(1 for r in solved if r["corners"] > 0),
+        "corners_total": sum(r["corners"] for r in solved),
+        "corners_median": med(r["corners"] for r in solved),
+        "corners_max": max((r["corners"] for r in solved), default=None),
+        "max_turn_deg_median": med(r["max_turn_deg"] for r in solved),
+        "compare": compare,
+    }
+    return {"available": True, "config": ocfg, "fields": seeds, "per_field": per_field, "summary": summary}
+
+
+def _ompl_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("ompl")
+    except Exception:  # noqa: BLE001 - any failure means "unknown"
+        return "n/a"
+
+
 def planned_units(cfg: Config) -> int:
     """How many progress steps a run takes (missions plus baseline runs)."""
     keys: set[tuple[Any, ...]] = set()
@@ -652,4 +753,7 @@ def planned_units(cfg: Config) -> int:
             keys.add(("paper", s, o, "paper", 3, True))
     for s in cfg.fig7_seeds:
         keys.update(("paper", s, "length", "paper", m, False) for m in cfg.fig7_m)
-    return len(keys) + cfg.slsqp_fields + cfg.slsqp_rescued_fields
+    for pol in POLICIES:  # study 7 compares with these (already counted when ompl_fields <= paper_fields)
+        keys.update(("paper", s, "length", pol, 3, False) for s in _fields(cfg.ompl_fields))
+    ompl_units = cfg.ompl_fields if ompl_baseline.available() else 0
+    return len(keys) + cfg.slsqp_fields + cfg.slsqp_rescued_fields + ompl_units

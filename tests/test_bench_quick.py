@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
+from uavplan import scenarios
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("scipy")
 
+from bench import ompl_baseline  # noqa: E402
 from bench.__main__ import main  # noqa: E402
 
 
@@ -31,6 +34,27 @@ def test_quick_writes_report_and_json(tmp_path, capsys):
     # Every path the planner committed passes the independent verifier.
     assert sum(r["violations"] for r in st["success"]["rows"]) == 0
     assert any(r["arrived"] for r in st["success"]["rows"])
+
+    # Study 7: OMPL's polylines, re-checked here from the JSON alone.
+    s7 = st["ompl"]
+    if ompl_baseline.available():
+        assert s7["available"] and s7["fields"] == list(range(1, res["config"]["ompl_fields"] + 1))
+        solved = [r for r in s7["per_field"] if r["success"]]
+        assert solved and s7["summary"]["solved"] == len(solved)
+        assert s7["summary"]["violations"] == 0
+        for r in solved:
+            poly = np.asarray(r["polyline"])
+            doc = scenarios.paper_random(r["seed"])
+            assert np.allclose(poly[0], doc["start"]) and np.allclose(poly[-1], doc["goal"])
+            circ = np.array([[*o["center"], o["radius"]] for o in doc["static_obstacles"]])
+            assert all(
+                ompl_baseline.segment_clear(a, b, circ) for a, b in zip(poly[:-1], poly[1:], strict=True)
+            )
+            assert r["ratio"] >= 1 - 1e-9  # never shorter than the exact shortest path
+            assert r["corners"] == ompl_baseline.corners(poly)[0] > 0
+        assert "## 7. Sampling-based reference: OMPL" in md and "OMPL `RRTstar`" in res["headline"][-1]
+    else:
+        assert not s7["available"] and "OMPL (study 7) is not run" in md
 
     for heading in ("## Machine and versions", "## 1.", "## 2.", "## 3.", "## 4.", "## 5.", "## 6."):
         assert heading in md
