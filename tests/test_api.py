@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 import uavplan
 from fastapi.testclient import TestClient
@@ -27,7 +28,7 @@ from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
 from bench.load import stop_server
-from bench.verifier import verify_mission
+from bench.verifier import bezier_eval, verify_mission
 
 PAPER = scenarios.paper_random(1)
 RING = [
@@ -257,6 +258,108 @@ def test_mission_without_a_way_out_reports_no_feasible_plan(client: TestClient) 
     assert doc["status"] == "no_feasible_plan" and not doc["reached_goal"] and doc["reason"]
 
 
+def _check_samples_on_segments(
+    samples: list[dict[str, Any]], segments: list[dict[str, Any]], hz: float
+) -> None:
+    """Samples against the segments' control points, evaluated here with the verifier's Bézier code."""
+    t_start, t_end = segments[0]["start_time"], segments[-1]["end_time"]
+    assert len(samples) == round((t_end - t_start) * hz) + 1
+    ts = np.array([s["t"] for s in samples])
+    assert np.all(np.diff(ts) > 0) and ts[0] == pytest.approx(t_start) and ts[-1] == pytest.approx(t_end)
+    assert np.diff(ts) == pytest.approx(np.full(len(ts) - 1, 1 / hz))
+    starts = np.array([s["start_time"] for s in segments])
+    for smp in samples:
+        i = min(int(np.searchsorted(starts, smp["t"] + 1e-9, side="right")) - 1, len(segments) - 1)
+        seg = segments[i]
+        dur = seg["end_time"] - seg["start_time"]
+        u = (smp["t"] - seg["start_time"]) / dur
+        assert -1e-9 <= u <= 1 + 1e-9
+        cp = np.asarray(seg["control_points"], float)
+        assert smp["position"] == pytest.approx(bezier_eval(cp, [u])[0, 0], abs=1e-9)
+        vel = (2 * (1 - u) * (cp[1] - cp[0]) + 2 * u * (cp[2] - cp[1])) / dur
+        assert smp["velocity"] == pytest.approx(vel, abs=1e-9)
+        v = smp["velocity"]
+        assert math.hypot(*v) > 0 and smp["heading"] == pytest.approx(math.atan2(v[1], v[0]), abs=1e-12)
+        unit = np.array([math.cos(smp["heading"]), math.sin(smp["heading"])])
+        assert unit @ np.asarray(v) == pytest.approx(math.hypot(*v))  # heading points along v
+
+
+@pytest.mark.parametrize("mode", ["receding_horizon", "full_knowledge"])
+def test_mission_samples_cover_the_committed_path(client: TestClient, mode: str) -> None:
+    scenario = scenarios.figure10("paper")
+    r = client.post("/missions", json={**scenario, "mode": mode, "samples_hz": 10})
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["reached_goal"] and doc["segments"]
+    _check_samples_on_segments(doc["samples"], doc["segments"], 10)
+    assert doc["samples"][0]["position"] == pytest.approx(scenario["start"])
+    assert doc["samples"][-1]["position"] == pytest.approx(scenario["goal"], abs=1e-6)
+    # The same mission without samples_hz has no samples and the same segments.
+    plain = client.post("/missions", json={**scenario, "mode": mode}).json()
+    assert "samples" not in plain and plain["segments"] == doc["segments"]
+
+
+def test_mission_samples_match_the_python_module(client: TestClient) -> None:
+    scenario = scenarios.figure9("paper")
+    doc = client.post("/missions", json={**scenario, "samples_hz": 4}).json()
+    _check_samples_on_segments(doc["samples"], doc["segments"], 4)
+    res = uavplan.plan_mission(scenario)  # the module call gives the same rows
+    rows = res.sample(4)
+    assert res.sample_count(4) == len(rows) == len(doc["samples"])
+    assert rows[:, 0] == pytest.approx([s["t"] for s in doc["samples"]])
+    assert rows[:, 1:3] == pytest.approx(np.array([s["position"] for s in doc["samples"]]))
+
+
+def test_infeasible_mission_with_samples_has_none(client: TestClient) -> None:
+    r = client.post("/missions", json={"static_obstacles": RING, "samples_hz": 10})
+    assert r.status_code == 200 and r.json()["status"] == "no_feasible_plan"
+    assert r.json()["samples"] == []
+
+
+def test_mission_sample_cap_is_422_before_planning(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def never(*_: Any, **__: Any) -> None:
+        raise AssertionError("planned although the sample cap was already exceeded")
+
+    monkeypatch.setattr(uavplan, "plan_mission", never)
+    far = {"start": [0, 0], "goal": [100_000, 0], "samples_hz": 1000}  # >= 6667 segments x 1000 + 1
+    assert_error(client.post("/missions", json=far), 422, "samples_hz", "more than 100000")
+    slow = {**scenarios.figure9("paper"), "limits": {"segment_time": 200.0}, "samples_hz": 1000}
+    assert_error(client.post("/missions", json=slow), 422, "samples_hz", "samples")
+
+
+def test_mission_sample_cap_counts_the_planned_path(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from uavplan.service import schemas
+
+    scenario = scenarios.figure10("paper")
+    hz = 9
+    n_segments = len(client.post("/missions", json=scenario).json()["segments"])
+    k_min = math.ceil(math.dist(scenario["start"], scenario["goal"]) / scenario["limits"]["max_length"])
+    assert n_segments > k_min  # the path is longer than the straight line's segment count
+    cap = n_segments * hz  # one fewer than the mission gives, more than the straight line would
+    assert k_min * hz + 1 <= cap
+    monkeypatch.setattr(schemas, "MAX_SAMPLES", cap)
+    r = client.post("/missions", json={**scenario, "samples_hz": hz})
+    assert_error(r, 422, "samples_hz", f"would give {cap + 1} samples")
+    monkeypatch.setattr(schemas, "MAX_SAMPLES", cap + 1)  # exactly at the cap: accepted
+    r = client.post("/missions", json={**scenario, "samples_hz": hz})
+    assert r.status_code == 200 and len(r.json()["samples"]) == cap + 1
+
+
+def test_sample_cap_in_python_is_a_value_error() -> None:
+    res = uavplan.plan_mission(scenarios.figure10("paper"))
+    n = res.sample_count(10)
+    assert len(res.sample(10, max_samples=n)) == n
+    with pytest.raises(ValueError, match="samples") as exc:
+        res.sample(10, max_samples=n - 1)
+    assert isinstance(exc.value, uavplan.InvalidInputError) and exc.value.field == "samples_hz"
+    with pytest.raises(uavplan.InvalidInputError):
+        res.sample(0)
+
+
 # --- validation -----------------------------------------------------------------
 
 
@@ -376,6 +479,9 @@ MISSION_CASES = [
     ({"name": "x" * 500}, "name"),
     ({"objective": "fuel"}, "objective"),
     ({"time_budget_ms": -1}, "time_budget_ms"),
+    ({"samples_hz": 0}, "samples_hz"),
+    ({"samples_hz": 5000}, "samples_hz"),
+    ({"samples_hz": "fast"}, "samples_hz"),
     ({"wind": [1, 2]}, "wind"),
 ]
 

@@ -177,21 +177,51 @@ class _Result:
         """The answer as the JSON-ready document the service returns."""
         return json.loads(json.dumps(self._doc))
 
-    def sample(self, rate_hz: float) -> np.ndarray:
-        """Time-parameterised samples: rows (t, x, y, vx, vy, heading_rad)."""
-        if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
-            raise InvalidInputError("samples_hz", "must be a positive finite number")
+    def sample_count(self, rate_hz: float) -> int:
+        """How many rows :meth:`sample` returns at ``rate_hz`` (0 without segments)."""
+        rate = _sample_rate(rate_hz)
+        if not self.segments:
+            return 0
+        return sum(_sample_steps(seg, rate) for seg in self.segments) + 1
+
+    def sample(self, rate_hz: float, max_samples: int | None = None) -> np.ndarray:
+        """Time-parameterised samples: rows (t, x, y, vx, vy, heading_rad).
+
+        Each segment is sampled at ``ceil(duration * rate_hz)`` evenly spaced
+        times from its start, and the last segment's end is added. With
+        ``max_samples``, more rows than that raise ``InvalidInputError``
+        (field ``samples_hz``) before any is made.
+        """
+        rate = _sample_rate(rate_hz)
+        if max_samples is not None:
+            n = self.sample_count(rate)
+            if n > max_samples:
+                span = self.segments[-1]["end_time"] - self.segments[0]["start_time"]
+                raise InvalidInputError(
+                    "samples_hz", f"would give {n} samples over {span:.6g} s, more than {max_samples}"
+                )
         rows = []
         for seg in self.segments:
             p = np.asarray(seg["control_points"], dtype=float)
             t0, t1 = seg["start_time"], seg["end_time"]
-            n = max(1, math.ceil((t1 - t0) * rate_hz))
+            n = _sample_steps(seg, rate)
             for k in range(n + (seg is self.segments[-1])):
                 s = min(k / n, 1.0)
                 pos = (1 - s) ** 2 * p[0] + 2 * (1 - s) * s * p[1] + s**2 * p[2]
                 vel = (2 * (1 - s) * (p[1] - p[0]) + 2 * s * (p[2] - p[1])) / (t1 - t0)
                 rows.append([t0 + s * (t1 - t0), *pos, *vel, math.atan2(vel[1], vel[0])])
         return np.asarray(rows, dtype=float).reshape(-1, 6)
+
+
+def _sample_rate(rate_hz: Any) -> float:
+    if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
+        raise InvalidInputError("samples_hz", "must be a positive finite number")
+    return float(rate_hz)
+
+
+def _sample_steps(seg: Mapping[str, Any], rate_hz: float) -> int:
+    """Samples of one segment before its end point: ``ceil(duration * rate)``, at least 1."""
+    return max(1, math.ceil((seg["end_time"] - seg["start_time"]) * rate_hz))
 
 
 class WindowResult(_Result):

@@ -14,6 +14,11 @@ Answers
 * ``POST /missions`` → 200 with the core's mission document; its ``status`` is
   "reached_goal", "no_feasible_plan", "stuck", "step_budget_exhausted" or
   "deadline" (partial mission, ``reason`` says why).
+* Both take an optional ``samples_hz`` and then add ``samples`` (t, position,
+  velocity, heading) of the returned segments: the window's plan, or the
+  mission's whole committed path. More than ``schemas.MAX_SAMPLES`` (100 000) is a 422
+  naming ``samples_hz`` (for a mission, before planning when even the straight
+  line from start to goal would give too many, otherwise once its length is known).
 * Every error is ``{"detail": [{"field": ..., "reason": ...}, ...]}``: 401 (API
   key), 404/405, 413 (body too large), 422 (validation, including a start or
   goal inside an obstacle: ``{"field": "state.position", "reason": "lies
@@ -310,6 +315,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 f"{n} obstacles in total; at most {settings.max_obstacles} are accepted",
             )
 
+    def samples(result: uavplan.WindowResult | uavplan.MissionResult, rate_hz: float) -> list[dict[str, Any]]:
+        """``samples`` of an answer: its committed and planned segments at ``rate_hz``, capped."""
+        try:
+            rows = result.sample(rate_hz, max_samples=schemas.MAX_SAMPLES)
+        except InvalidInputError as e:
+            raise invalid(e) from None
+        return [
+            {"t": r[0], "position": [r[1], r[2]], "velocity": [r[3], r[4]], "heading": r[5]}
+            for r in rows.tolist()
+        ]
+
     err = {"model": schemas.ErrorResponse}
     common = {401: err, 413: err, 422: err, 503: err}
 
@@ -352,10 +368,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             raise unavailable(e) from None
         doc = result.to_dict()
         if req.samples_hz is not None:
-            doc["samples"] = [
-                {"t": r[0], "position": [r[1], r[2]], "velocity": [r[3], r[4]], "heading": r[5]}
-                for r in result.sample(req.samples_hz).tolist()
-            ]
+            doc["samples"] = samples(result, req.samples_hz)
         return PlanJSONResponse(doc)
 
     @app.post(
@@ -387,11 +400,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     "segments": [],
                     "windows": [],
                     "metrics": None,
+                    "samples": [] if req.samples_hz is not None else None,
                 }
             )
         except PlanningError as e:
             raise unavailable(e) from None
-        return PlanJSONResponse(result.to_dict())
+        doc = result.to_dict()
+        if req.samples_hz is not None:
+            doc["samples"] = samples(result, req.samples_hz)
+        return PlanJSONResponse(doc)
 
     @app.get("/healthz", summary="Liveness")
     async def healthz() -> dict[str, str]:

@@ -128,6 +128,16 @@ class WarmSegment(BaseModel):
 
 
 BudgetMs = _num(gt=0, le=3_600_000)
+SamplesHz = _num(gt=0, le=1000)
+
+
+def sample_count(rate_hz: float, segments: int, segment_time: float) -> int:
+    """Rows of ``samples`` for ``segments`` segments of ``segment_time`` s each, as
+    ``uavplan``'s ``sample()`` makes them: ``ceil(segment_time * rate_hz)`` (at least 1)
+    per segment, plus the end point."""
+    if segments <= 0:
+        return 0
+    return segments * max(1, math.ceil(segment_time * rate_hz)) + 1
 
 
 class PlanRequest(Strict):
@@ -149,8 +159,9 @@ class PlanRequest(Strict):
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
     )
-    samples_hz: _num(gt=0, le=1000) | None = Field(
-        default=None, description="also return time-parameterised samples at this rate"
+    samples_hz: SamplesHz | None = Field(
+        default=None,
+        description=f"also return time-parameterised samples at this rate (at most {MAX_SAMPLES} in all)",
     )
 
     @field_validator("samples_hz")
@@ -158,9 +169,9 @@ class PlanRequest(Strict):
     def _sample_count(cls, v: float | None, info: ValidationInfo) -> float | None:
         segments, limits = info.data.get("segments"), info.data.get("limits")
         if v is not None and segments is not None and limits is not None:
-            n = v * segments * limits.segment_time
+            n = sample_count(v, segments, limits.segment_time)
             if n > MAX_SAMPLES:
-                raise ValueError(f"would give {n:.0f} samples, more than {MAX_SAMPLES}")
+                raise ValueError(f"would give {n} samples, more than {MAX_SAMPLES}")
         return v
 
     def planner_kwargs(self) -> dict[str, Any]:
@@ -206,7 +217,7 @@ class Scenario(Strict):
 
     def scenario_doc(self) -> dict[str, Any]:
         """The core's scenario document (no service-only fields, no nulls)."""
-        return self.model_dump(exclude={"mode", "time_budget_ms"}, exclude_none=True)
+        return self.model_dump(exclude={"mode", "time_budget_ms", "samples_hz"}, exclude_none=True)
 
     def obstacle_count(self) -> int:
         return len(self.static_obstacles) + len(self.dynamic_obstacles)
@@ -219,6 +230,27 @@ class MissionRequest(Scenario):
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_MISSION_TIME_BUDGET_MS"
     )
+    samples_hz: SamplesHz | None = Field(
+        default=None,
+        description="also return time-parameterised samples of the whole committed path at this rate "
+        f"(at most {MAX_SAMPLES} in all)",
+    )
+
+    @field_validator("samples_hz")
+    @classmethod
+    def _sample_count(cls, v: float | None, info: ValidationInfo) -> float | None:
+        # The mission's length is known only once it is planned (the service checks the real
+        # count then); a mission from start to goal takes at least this many segments.
+        start, goal, limits = info.data.get("start"), info.data.get("goal"), info.data.get("limits")
+        if v is not None and start is not None and goal is not None and limits is not None:
+            k = math.ceil(math.dist(start, goal) / limits.max_length)
+            n = sample_count(v, k, limits.segment_time)
+            if n > MAX_SAMPLES:
+                raise ValueError(
+                    f"would give at least {n} samples (start to goal takes at least {k} segments of "
+                    f"{limits.segment_time:g} s), more than {MAX_SAMPLES}"
+                )
+        return v
 
 
 # --- responses (documentation only; the core's documents pass through) -------
@@ -287,6 +319,7 @@ class MissionResponse(Open):
     segments: list[SegmentOut]
     windows: list[dict[str, Any]]
     metrics: MissionMetrics | None
+    samples: list[Sample] | None = None
 
 
 class ErrorItem(BaseModel):
