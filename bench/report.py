@@ -644,7 +644,7 @@ def ompl_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
             [
                 "solved",
                 "verifier violations",
-                "min clearance m",
+                "min clearance mm",
                 "ratio median",
                 "p90",
                 "max",
@@ -660,7 +660,7 @@ def ompl_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
                 [
                     f"{sm['solved']}/{sm['fields']} ({_pct(sm['success_rate'])})",
                     sm["violations"],
-                    sm["min_clearance"],
+                    None if sm["min_clearance"] is None else 1e3 * sm["min_clearance"],
                     _f(sm["ratio_median"], 3),
                     _f(sm["ratio_p90"], 3),
                     _f(sm["ratio_max"], 3),
