@@ -23,6 +23,7 @@ from uavplan._api import (
     plan_full_knowledge,
     plan_mission,
     plan_window,
+    trap_scenarios,
 )
 
 __all__ = [
@@ -41,4 +42,5 @@ __all__ = [
     "plan_full_knowledge",
     "plan_mission",
     "plan_window",
+    "trap_scenarios",
 ]

@@ -154,6 +154,18 @@ def defaults() -> dict[str, Any]:
     return json.loads(json.dumps(_defaults()))
 
 
+def trap_scenarios(objective: str = "length") -> list[dict[str, Any]]:
+    """The guidance study's traps as scenario documents: U-shaped walls of
+    overlapping circles opening toward the start, in five sizes, and a long
+    wall with one gap near its end, in three widths (built by the core)."""
+    docs = _call(_core.trap_scenarios_json())
+    for d in docs:
+        d["objective"] = objective
+        if objective != "length":
+            d["name"] = f"{d['name']}-{objective}"
+    return docs
+
+
 def _control_points(segments: Sequence[Mapping[str, Any]]) -> np.ndarray:
     if not segments:
         return np.zeros((0, 3, 2))

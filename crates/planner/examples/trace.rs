@@ -7,6 +7,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let which = args.get(1).map(String::as_str).unwrap_or("1");
     let mut s = match which.strip_prefix("trap") {
+        _ if which == "baffle" => Scenario::baffle(),
         Some(k) => Scenario::trap_set()[k.parse::<usize>().unwrap_or(0)].clone(),
         None => match which.strip_prefix("dense") {
             Some(k) => Scenario::dense_random(k.parse().unwrap_or(1)),
@@ -42,5 +43,5 @@ fn main() {
             w.room_to_hold
         );
     }
-    println!("{:?} {:?}", r.status, r.metrics);
+    println!("{:?} reroutes {} {:?}", r.status, r.reroutes, r.metrics);
 }

@@ -154,6 +154,9 @@ pub struct WindowResponseDoc {
     /// The plan ends exactly at the goal.
     pub reached_goal: bool,
     pub short_last_segment: bool,
+    /// The plan reaches the goal or ends with room to hold (a clear loiter
+    /// circle at its end); false warns that it may lead into a pocket.
+    pub room_to_hold: bool,
     pub objective_value: f64,
     pub min_clearance: f64,
     pub stats: WindowStatsDoc,
@@ -173,6 +176,7 @@ impl WindowResponseDoc {
             commit: 1,
             reached_goal: plan.reaches_goal,
             short_last_segment: plan.short_last,
+            room_to_hold: plan.room_to_hold,
             objective_value: plan.objective_value,
             min_clearance: plan.min_clearance,
             stats: WindowStatsDoc {
@@ -286,6 +290,8 @@ pub struct MissionWindowDoc {
     pub starts_tried: usize,
     pub starts_feasible: usize,
     pub winning_start: Option<StartKind>,
+    /// The plan flown reaches the goal or ends with room to hold.
+    pub room_to_hold: Option<bool>,
     pub obstacles_in_view: usize,
     pub wall_time_ms: f64,
     pub reason: Option<String>,
@@ -307,6 +313,8 @@ pub struct MissionResponseDoc {
     pub reason: Option<String>,
     pub mode: String,
     pub objective: Objective,
+    /// Corridors the stuck detector gave up before arriving (or stopping).
+    pub reroutes: usize,
     pub segments: Vec<SegmentDoc>,
     pub windows: Vec<MissionWindowDoc>,
     pub metrics: MetricsDoc,
@@ -321,6 +329,7 @@ impl MissionResponseDoc {
             reason: r.reason.clone(),
             mode: mode.to_string(),
             objective,
+            reroutes: r.reroutes,
             segments: r.segments.iter().map(SegmentDoc::from_segment).collect(),
             windows: r
                 .windows
@@ -334,6 +343,7 @@ impl MissionResponseDoc {
                     starts_tried: w.starts_tried,
                     starts_feasible: w.starts_feasible,
                     winning_start: w.winning_start,
+                    room_to_hold: w.room_to_hold,
                     obstacles_in_view: w.obstacles_in_view,
                     wall_time_ms: w.wall_time_ms,
                     reason: w.reason.clone(),

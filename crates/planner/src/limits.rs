@@ -82,3 +82,27 @@ impl Limits {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bezier::{QuadBezier, Vec2};
+
+    #[test]
+    fn a_min_length_arc_of_the_loiter_circle_respects_the_turn_radius() {
+        // The Bézier between tangents at the ends of an arc of ℓ_min on the
+        // loiter circle: its exact peak curvature stays within 1/r_turn, and
+        // a circle 10% tighter would not.
+        let limits = Limits::default();
+        let arc = |radius: f64| {
+            let theta = limits.min_length / radius;
+            let p0 = Vec2::new(radius, 0.0);
+            let p2 = Vec2::new(radius * theta.cos(), radius * theta.sin());
+            let p1 = Vec2::new(radius, radius * (theta / 2.0).tan());
+            QuadBezier::new(p0, p1, p2)
+        };
+        let r = limits.loiter_radius();
+        assert!(arc(r).max_curvature() * limits.min_turn_radius <= 1.0);
+        assert!(arc(0.9 * r).max_curvature() * limits.min_turn_radius > 1.0);
+    }
+}

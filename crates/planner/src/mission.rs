@@ -85,6 +85,8 @@ pub struct MissionMetrics {
 pub struct MissionResult {
     pub status: MissionStatus,
     pub reason: Option<String>,
+    /// Corridors the stuck detector gave up (shortest-path guidance only).
+    pub reroutes: usize,
     pub segments: Vec<Segment>,
     pub windows: Vec<WindowReport>,
     pub metrics: MissionMetrics,
@@ -191,12 +193,18 @@ fn report(
     }
 }
 
+/// Re-routes a mission may make before a stall ends it.
+const MAX_REROUTES: usize = 3;
+
 /// What the aircraft has seen so far: every static obstacle that has come
 /// into view, and the guide built around them (with shortest-path guidance).
 /// The guide is rebuilt only when something new appears.
 struct MapMemory<'m> {
     mission: &'m Mission,
     seen: Vec<bool>,
+    /// Corridors given up by re-routing: circles in the guide only, never
+    /// constraints on the path.
+    excluded: Vec<Circle>,
     guide: Option<GuideMap>,
 }
 
@@ -205,8 +213,60 @@ impl<'m> MapMemory<'m> {
         MapMemory {
             mission,
             seen: vec![false; mission.field.len()],
+            excluded: Vec::new(),
             guide: None,
         }
+    }
+
+    /// Distance to go: along the guide when there is one, else straight.
+    fn distance_to_go(&self, x: Vec2) -> f64 {
+        self.guide
+            .as_ref()
+            .and_then(|g| g.cost_to_go(x))
+            .map_or((self.mission.goal - x).norm(), |t| t.distance_from(x))
+    }
+
+    /// Gives up the corridor the guide leads into from `x`: a circle on the
+    /// guide's first leg, `reach` ahead at most, so the guide takes the
+    /// next-best way round. False when there is nothing to give up (no
+    /// guide, or the goal itself lies ahead).
+    fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool {
+        let Some(to_go) = self.guide.as_ref().and_then(|g| g.cost_to_go(x)) else {
+            return false;
+        };
+        let leg = to_go.waypoint - x;
+        let ahead = leg.norm().min(reach);
+        if ahead < 1.0 {
+            return false;
+        }
+        let blocker = Circle {
+            center: x + leg * (ahead / leg.norm()),
+            radius: 0.5 * ahead,
+        };
+        if (self.mission.goal - blocker.center).norm() <= blocker.radius + 1.0 {
+            return false;
+        }
+        self.excluded.push(blocker);
+        self.rebuild();
+        true
+    }
+
+    fn rebuild(&mut self) {
+        let margin = self.mission.config.safety_margin;
+        let remembered: Vec<Circle> = self
+            .mission
+            .field
+            .obstacles
+            .iter()
+            .zip(&self.seen)
+            .filter(|(_, seen)| **seen)
+            .map(|(o, _)| Circle {
+                center: o.center,
+                radius: o.radius + margin,
+            })
+            .chain(self.excluded.iter().copied())
+            .collect();
+        self.guide = Some(GuideMap::new(self.mission.goal, remembered));
     }
 
     fn observe(&mut self, state: &State) {
@@ -232,17 +292,7 @@ impl<'m> MapMemory<'m> {
             }
         }
         if grew {
-            let remembered: Vec<Circle> = field
-                .obstacles
-                .iter()
-                .zip(&self.seen)
-                .filter(|(_, seen)| **seen)
-                .map(|(o, _)| Circle {
-                    center: o.center,
-                    radius: o.radius + config.safety_margin,
-                })
-                .collect();
-            self.guide = Some(GuideMap::new(self.mission.goal, remembered));
+            self.rebuild();
         }
     }
 }
@@ -269,6 +319,9 @@ pub fn plan_mission(
     let mut best_distance = f64::INFINITY;
     let mut since_progress = 0;
     let stall_limit = 12 + 4 * config.segments_per_window;
+    let reroute_after = 2 * config.segments_per_window + 2;
+    let reroute_reach = 0.5 * config.field_of_view();
+    let mut reroutes = 0;
     let mut status = MissionStatus::StepBudgetExhausted;
     let mut reason = None;
     let mut memory = MapMemory::new(mission);
@@ -377,15 +430,24 @@ pub fn plan_mission(
             status = MissionStatus::ReachedGoal;
             break;
         }
-        let d = (mission.goal - state.position).norm();
+        let d = memory.distance_to_go(state.position);
         if d < best_distance - 1e-6 {
             best_distance = d;
             since_progress = 0;
         } else {
             since_progress += 1;
-            if since_progress >= stall_limit {
+            // Stuck in front of a corridor the aircraft cannot fly: give it
+            // up and follow the next-best way round, a few times at most.
+            if since_progress >= reroute_after
+                && reroutes < MAX_REROUTES
+                && memory.exclude_corridor(state.position, reroute_reach)
+            {
+                reroutes += 1;
+                best_distance = memory.distance_to_go(state.position);
+                since_progress = 0;
+            } else if since_progress >= stall_limit {
                 status = MissionStatus::Stuck;
-                reason = Some(format!("no progress toward the goal in {stall_limit} windows; closest approach {best_distance:.2} m"));
+                reason = Some(format!("no progress toward the goal in {stall_limit} windows; closest approach {best_distance:.2} m to go"));
                 break;
             }
         }
@@ -400,6 +462,7 @@ pub fn plan_mission(
     Ok(MissionResult {
         status,
         reason,
+        reroutes,
         segments: flown,
         windows,
         metrics,
@@ -522,6 +585,7 @@ pub fn plan_full_knowledge(
     Ok(MissionResult {
         status: MissionStatus::ReachedGoal,
         reason: None,
+        reroutes: 0,
         metrics: mission.metrics(&segments),
         windows: vec![WindowReport {
             index: 0,
@@ -539,4 +603,33 @@ pub fn plan_full_knowledge(
         segments,
         wall_time_ms: wall,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn giving_up_a_corridor_sends_the_guide_the_next_best_way() {
+        let mut s = Scenario::wall_with_gap(8.0);
+        s.guidance = Guidance::ShortestPath;
+        let mission = s.mission();
+        let mut memory = MapMemory::new(&mission);
+        let x = Vec2::new(35.0, 35.0);
+        memory.observe(&State {
+            position: x,
+            velocity: None,
+            time: 0.0,
+        });
+        let before = memory.distance_to_go(x);
+        let first_leg = memory.guide.as_ref().and_then(|g| g.cost_to_go(x));
+        assert!(memory.exclude_corridor(x, 20.0));
+        let after = memory.distance_to_go(x);
+        let new_leg = memory.guide.as_ref().and_then(|g| g.cost_to_go(x));
+        assert!(after > before + 1.0, "{after} vs {before}");
+        assert_ne!(first_leg.map(|t| t.waypoint), new_leg.map(|t| t.waypoint));
+        // The blocker is for the guide only: the mission's obstacles are as sent.
+        assert_eq!(mission.field.len(), s.static_obstacles.len());
+    }
 }

@@ -54,6 +54,13 @@ fn plan_mission_json(
     })
 }
 
+/// The trap scenarios of the guidance study (U-traps, walls with a gap), as
+/// a JSON list of scenario documents.
+#[pyfunction]
+fn trap_scenarios_json(py: Python<'_>) -> String {
+    guarded(py, || to_value(Scenario::trap_set()))
+}
+
 /// The defaults (limits, aircraft, window) as a JSON document.
 #[pyfunction]
 fn defaults_json(py: Python<'_>) -> String {
@@ -65,6 +72,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan_window_json, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mission_json, m)?)?;
     m.add_function(wrap_pyfunction!(defaults_json, m)?)?;
+    m.add_function(wrap_pyfunction!(trap_scenarios_json, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

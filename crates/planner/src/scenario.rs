@@ -235,8 +235,8 @@ impl Scenario {
         }
     }
 
-    /// The trap scenarios of the guidance study: U-traps of several sizes
-    /// and walls with a gap near one end.
+    /// The trap scenarios of the guidance study: U-traps of several sizes,
+    /// walls with a gap near one end, and the baffle.
     pub fn trap_set() -> Vec<Scenario> {
         let mut out: Vec<Scenario> = [
             (16.0, 12.0),
@@ -249,6 +249,7 @@ impl Scenario {
         .map(|(w, d)| Scenario::u_trap(w, d))
         .collect();
         out.extend([6.0, 8.0, 12.0].map(Scenario::wall_with_gap));
+        out.push(Scenario::baffle());
         out
     }
 
@@ -274,6 +275,36 @@ impl Scenario {
             start,
             goal,
             static_obstacles: circles_at(&centres, r),
+            ..Scenario::default()
+        }
+    }
+
+    /// A baffle: a wall across the straight line with a 6 m gap in its
+    /// middle, and 7 m behind the gap a short second wall that leaves only
+    /// a 1 m channel sideways. The shortest path for a point threads it; an
+    /// aircraft with a 5 m turn radius cannot, and must give the gap up and
+    /// go round the wall's end.
+    pub fn baffle() -> Scenario {
+        let (start, goal) = ([0.0, 0.0], [100.0, 100.0]);
+        let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
+        let across = Vec2::new(-along.y, along.x);
+        let middle = Vec2::new(50.0, 50.0);
+        let mut centres = Vec::new();
+        let mut s: f64 = -50.0;
+        while s <= 50.0 {
+            if s.abs() > 5.5 {
+                centres.push(middle + across * s);
+            }
+            if s.abs() <= 14.0 {
+                centres.push(middle + along * 7.0 + across * s);
+            }
+            s += 4.0;
+        }
+        Scenario {
+            name: Some("baffle".into()),
+            start,
+            goal,
+            static_obstacles: circles_at(&centres, 3.0),
             ..Scenario::default()
         }
     }

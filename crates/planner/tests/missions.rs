@@ -4,10 +4,11 @@
 
 mod common;
 
+use planner::horizon::StartPolicy;
 use planner::horizon::{plan_window, PlannerConfig, State, WindowRequest};
 use planner::mission::{plan_mission, MissionStatus};
 use planner::scenario::Scenario;
-use planner::{Objective, Obstacle, ObstacleField, PlanError, Vec2};
+use planner::{Guidance, GuideMap, Objective, Obstacle, ObstacleField, PlanError, Vec2};
 use proptest::prelude::*;
 
 fn all_obstacles(s: &Scenario) -> Vec<Obstacle> {
@@ -72,6 +73,70 @@ fn paper_random_fields_are_never_violated() {
             assert_mission_safe(&s);
         }
     }
+}
+
+#[test]
+fn guided_missions_escape_every_trap_safely() {
+    // U-traps opening toward the start, walls with one gap near an end, and
+    // a baffle the aircraft cannot thread: with shortest-path guidance every
+    // one arrives, under every objective, and passes the dense verifier.
+    for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        for mut s in Scenario::trap_set() {
+            s.guidance = Guidance::ShortestPath;
+            s.start_policy = StartPolicy::FirstFeasible;
+            s.objective = objective;
+            let status = assert_mission_safe(&s);
+            assert_eq!(
+                status,
+                MissionStatus::ReachedGoal,
+                "{:?} {objective:?}",
+                s.name
+            );
+        }
+    }
+}
+
+#[test]
+fn guided_windows_score_the_way_round_not_the_straight_line() {
+    // Behind a wall the objective's cost-to-go is the guide's distance from
+    // the window's end, which exceeds the straight line to the goal.
+    let mut s = Scenario::wall_with_gap(8.0);
+    s.guidance = Guidance::ShortestPath;
+    let field = s.field();
+    let config = s.config();
+    let req = WindowRequest {
+        state: State {
+            position: Vec2::new(20.0, 20.0),
+            velocity: Some(Vec2::new(8.0, 8.0)),
+            time: 0.0,
+        },
+        goal: Vec2::new(100.0, 100.0),
+        field: &field,
+        config: &config,
+        guide: None,
+        warm_start: None,
+        deadline: None,
+    };
+    let plan = plan_window(&req).expect("a plan in front of the wall");
+    let end = plan.segments.last().expect("segments").curve.p[2];
+    let planned: f64 = plan.segments.iter().map(|x| x.length()).sum();
+    let guide = GuideMap::new(
+        req.goal,
+        field
+            .obstacles
+            .iter()
+            .map(|o| planner::guidance::Circle {
+                center: o.center,
+                radius: o.radius,
+            })
+            .collect(),
+    );
+    let to_go = guide.cost_to_go(end).expect("reachable").distance_from(end);
+    assert!((plan.objective_value - (planned + to_go)).abs() < 1e-6);
+    assert!(
+        to_go > (req.goal - end).norm() + 1.0,
+        "the wall is in the way"
+    );
 }
 
 #[test]

@@ -306,6 +306,13 @@ class PlanResponse(Open):
     segments: list[SegmentOut]
     commit: int
     reached_goal: bool
+    room_to_hold: bool | None = Field(
+        default=None,
+        description=(
+            "the plan reaches the goal or ends with a clear holding circle; "
+            "false warns that it may lead into a pocket"
+        ),
+    )
     objective_value: Num
     min_clearance: Num
     stats: WindowStats | None
@@ -326,6 +333,9 @@ class MissionResponse(Open):
     reached_goal: bool
     reason: str | None
     mode: Literal["receding_horizon", "full_knowledge"]
+    reroutes: int = Field(
+        default=0, description="corridors the stuck detector gave up (shortest_path guidance)"
+    )
     segments: list[SegmentOut]
     windows: list[dict[str, Any]]
     metrics: MissionMetrics | None
