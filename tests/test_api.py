@@ -28,7 +28,8 @@ from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
 from bench.load import stop_server
-from bench.verifier import bezier_eval, verify_mission
+from bench.tangent_graph import shortest_path
+from bench.verifier import arc_length, bezier_eval, verify_mission
 
 PAPER = scenarios.paper_random(1)
 RING = [
@@ -727,6 +728,76 @@ def test_schemathesis_no_server_errors_and_responses_conform(mode: str) -> None:
 
 
 # --- a real server ----------------------------------------------------------------
+
+
+# --- guidance (issue 8) ----------------------------------------------------------
+
+TRAPS = uavplan.trap_scenarios("length")
+WALL = next(t for t in TRAPS if t["name"].startswith("wall"))
+
+
+@pytest.mark.parametrize("guidance", ["paper", "shortest_path"])
+def test_plan_cost_to_go_follows_the_guidance(client: TestClient, guidance: str) -> None:
+    req = {
+        "state": {"position": [20.0, 20.0], "velocity": [8.0, 8.0], "time": 0.0},
+        "goal": WALL["goal"],
+        "static_obstacles": WALL["static_obstacles"],
+        "objective": "length",
+        "guidance": guidance,
+        "start_policy": "first_feasible",
+    }
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["status"] == "ok" and isinstance(doc["room_to_hold"], bool)
+    report = verify_window(doc, req)
+    assert report.ok, report.violations
+    cp = np.array([s["control_points"] for s in doc["segments"]], dtype=float)
+    last = cp[-1, 2]
+    cost_to_go = doc["objective_value"] - float(np.sum(arc_length(cp)))
+    straight = math.dist(last, WALL["goal"])
+    around = shortest_path(last, WALL["goal"], WALL["static_obstacles"]).length  # independent
+    assert around > straight + 1e-3
+    expected = around if guidance == "shortest_path" else straight
+    assert math.isclose(cost_to_go, expected, rel_tol=1e-6), (cost_to_go, expected, straight, around)
+
+
+def test_mission_with_shortest_path_guidance_leaves_a_u_trap(client: TestClient) -> None:
+    trap = [t for t in TRAPS if t["name"].startswith("u-trap")][-1]  # the deepest
+    body = {**trap, "guidance": "shortest_path", "start_policy": "first_feasible"}
+    r = client.post("/missions", json=body)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert doc["status"] == "reached_goal" and doc["reached_goal"], (doc["status"], doc["reason"])
+    report = verify_mission(doc, trap)
+    assert report.ok, report.violations
+    assert type(doc["reroutes"]) is int and doc["reroutes"] >= 0
+    assert all(isinstance(w["room_to_hold"], bool) for w in doc["windows"])
+
+
+@pytest.mark.parametrize(
+    ("field", "allowed"), [("guidance", "shortest_path"), ("start_policy", "first_feasible")]
+)
+def test_bad_guidance_or_start_policy_is_422_naming_it(client: TestClient, field: str, allowed: str) -> None:
+    assert_error(client.post("/plan", json={**window_request(), field: "bogus"}), 422, field, allowed)
+    mission = {**scenarios.figure9("paper"), field: "bogus"}
+    assert_error(client.post("/missions", json=mission), 422, field, allowed)
+
+
+def test_openapi_lists_guidance_on_plan_and_scenario(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+
+    def request_schema(path: str) -> dict:
+        ref = spec["paths"][path]["post"]["requestBody"]["content"]["application/json"]["schema"]["$ref"]
+        return schemas[ref.rsplit("/", 1)[-1]]
+
+    for path in ("/plan", "/missions"):  # PlanRequest and the scenario document
+        props = request_schema(path)["properties"]
+        assert props["guidance"]["enum"] == ["paper", "shortest_path"], (path, props["guidance"])
+        assert props["guidance"]["default"] == uavplan.defaults()["guidance"]
+        assert props["start_policy"]["enum"] == ["paper", "first_feasible"], (path, props["start_policy"])
+    assert request_schema("/plan")["title"] == "PlanRequest"
 
 
 def _free_port() -> int:

@@ -10,7 +10,8 @@ import pytest
 import uavplan
 from uavplan import scenarios
 
-from bench.verifier import verify_mission, verify_path
+from bench.tangent_graph import scenario_bound, shortest_path
+from bench.verifier import arc_length, verify_mission, verify_path
 
 STATICS = [{"center": [40.0, 40.0], "radius": 6.0}, {"center": [20.0, 10.0], "radius": 4.0}]
 
@@ -151,3 +152,127 @@ def test_two_threads_give_the_same_answers_as_serial():
         threaded = list(pool.map(lambda d: uavplan.plan_mission(d).control_points, docs))
     for a, b in zip(serial, threaded, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+# --- guidance (issue 8) ---------------------------------------------------------
+
+GUIDANCE_MODES = ("paper", "shortest_path")
+START_POLICIES = ("paper", "first_feasible")
+TRAPS = uavplan.trap_scenarios("length")
+WALL = next(t for t in TRAPS if t["name"].startswith("wall"))
+IN_FRONT_OF_WALL = {"position": [20.0, 20.0], "velocity": [8.0, 8.0], "time": 0.0}
+
+
+def wall_window(guidance):
+    return uavplan.plan_window(
+        IN_FRONT_OF_WALL,
+        WALL["goal"],
+        WALL["static_obstacles"],
+        guidance=guidance,
+        start_policy="first_feasible",
+    )
+
+
+def cost_to_go_of(r):
+    """The window's objective minus its own path length (the verifier's closed form)."""
+    return r.objective_value - float(np.sum(arc_length(r.control_points)))
+
+
+def test_trap_scenarios_are_nine_documents_the_verifier_reads():
+    names = [t["name"] for t in TRAPS]
+    assert len(TRAPS) == 9 and len(set(names)) == 9
+    assert sum(n.startswith("u-trap") for n in names) == 5
+    assert sum(n.startswith("wall") for n in names) == 3
+    for t in TRAPS:
+        assert t["objective"] == "length" and t["static_obstacles"]
+        # a real obstacle field: the straight line start-goal is blocked, so the
+        # independent shortest path is strictly longer than it
+        straight = math.dist(t["start"], t["goal"])
+        assert scenario_bound(t).length > straight + 1.0, t["name"]
+    assert all(t["objective"] == "time" for t in uavplan.trap_scenarios("time"))
+
+
+def test_shortest_path_guidance_cost_to_go_is_the_tangent_graph_distance():
+    r = wall_window("shortest_path")
+    assert r.status == "ok" and not r.reached_goal
+    report = verify_path(
+        r.control_points,
+        r.start_times,
+        static_obstacles=WALL["static_obstacles"],
+        start=IN_FRONT_OF_WALL["position"],
+        start_velocity=IN_FRONT_OF_WALL["velocity"],
+        check_goal=False,
+    )
+    assert report.ok, report.violations
+    last = r.control_points[-1, 2]
+    guide = shortest_path(last, WALL["goal"], WALL["static_obstacles"])
+    assert guide.found
+    assert math.isclose(cost_to_go_of(r), guide.length, rel_tol=1e-6), (cost_to_go_of(r), guide.length)
+    assert guide.length > math.dist(last, WALL["goal"]) + 1e-3
+
+
+def test_paper_guidance_cost_to_go_is_the_straight_line():
+    r = wall_window("paper")
+    last = r.control_points[-1, 2]
+    straight = math.dist(last, WALL["goal"])
+    assert math.isclose(cost_to_go_of(r), straight, rel_tol=1e-6), (cost_to_go_of(r), straight)
+    # ... which, from where the paper's window ends, underestimates the way round the wall
+    assert shortest_path(last, WALL["goal"], WALL["static_obstacles"]).length > straight + 1e-3
+
+
+@pytest.mark.parametrize("trap", TRAPS, ids=[t["name"] for t in TRAPS])
+def test_shortest_path_guidance_flies_out_of_every_trap(trap):
+    doc = {**trap, "guidance": "shortest_path", "start_policy": "first_feasible"}
+    r = uavplan.plan_mission(doc)
+    assert r.status == "reached_goal" and r.reached_goal, (r.status, r.reason)
+    report = verify_mission(r.to_dict(), doc)
+    assert report.ok, report.violations
+    # no admissible path is shorter than the exact shortest path around the circles
+    assert float(np.sum(arc_length(r.control_points))) >= scenario_bound(trap).length - 1e-6
+
+
+def test_the_trap_set_contains_real_traps_for_paper_guidance():
+    """Documents that the U-traps trap the paper's straight-line cost-to-go: at
+    least one of them is not flown out of with paper guidance (first_feasible)."""
+    failed = []
+    for trap in (t for t in TRAPS if t["name"].startswith("u-trap")):
+        r = uavplan.plan_mission({**trap, "guidance": "paper", "start_policy": "first_feasible"})
+        if not r.reached_goal:
+            failed.append((trap["name"], r.status))
+            break  # one is enough; the larger ones take seconds
+        assert verify_mission(r.to_dict(), trap).ok
+    assert failed, "paper guidance escaped every U-trap: the trap set has no real trap"
+
+
+@pytest.mark.parametrize("field", ["guidance", "start_policy"])
+def test_bad_guidance_or_start_policy_names_the_field(field):
+    with pytest.raises(ValueError) as e:
+        window(**{field: "bogus"})
+    assert isinstance(e.value, uavplan.InvalidInputError)
+    assert e.value.field == field and e.value.reason
+    for plan in (uavplan.plan_mission, uavplan.plan_full_knowledge):
+        with pytest.raises(uavplan.InvalidInputError) as e:
+            plan({**TRAPS[0], field: "bogus"})
+        assert e.value.field == field
+
+
+def test_defaults_report_guidance_and_start_policy():
+    d = uavplan.defaults()
+    assert d["guidance"] in GUIDANCE_MODES
+    assert d["start_policy"] in START_POLICIES
+    assert TRAPS[0]["guidance"] == d["guidance"] and TRAPS[0]["start_policy"] == d["start_policy"]
+    # every allowed value is accepted
+    for g in GUIDANCE_MODES:
+        assert window(guidance=g).status == "ok"
+    for p in START_POLICIES:
+        assert window(start_policy=p).status == "ok"
+
+
+@pytest.mark.parametrize("guidance", GUIDANCE_MODES)
+def test_room_to_hold_and_reroutes_are_reported(guidance):
+    w = window(guidance=guidance).to_dict()
+    assert isinstance(w["room_to_hold"], bool)
+    doc = {**scenarios.figure10("code"), "guidance": guidance}
+    m = uavplan.plan_mission(doc).to_dict()
+    assert type(m["reroutes"]) is int and m["reroutes"] >= 0
+    assert m["windows"] and all(isinstance(win["room_to_hold"], bool) for win in m["windows"])

@@ -215,3 +215,30 @@ def test_moving_obstacles_and_api_error(page: object) -> None:
     pg.fill("#segments", "3")
     pg.locator("#segments").dispatch_event("change")
     assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
+
+
+def test_guidance_select_reaches_the_requests(page: object) -> None:
+    pg = page
+    expect = sync_api.expect
+    options = pg.locator("#guidance option")
+    assert options.evaluate_all("os => os.map(o => o.value)") == ["paper", "shortest_path"]
+    pg.select_option("#scenario-kind", "random")
+    pg.fill("#seed", SEED)
+    pg.get_by_role("button", name="New scenario").click()
+    pg.uncheck("#full-knowledge")
+    pg.select_option("#guidance", "shortest_path")
+
+    def is_post(path: str):
+        return lambda req: req.method == "POST" and req.url.endswith(path)
+
+    with pg.expect_request(is_post("/missions")) as mission:
+        pg.get_by_role("button", name="Plan mission").click()
+    assert mission.value.post_data_json["guidance"] == "shortest_path"
+    pg.wait_for_selector("body[data-planned='true']", timeout=120_000)
+    expect(pg.locator("#error")).to_be_hidden()
+    # the look-ahead of a window is a POST /plan with the same guidance
+    with pg.expect_request(is_post("/plan")) as window:
+        pg.get_by_role("button", name="First window").click()
+    assert window.value.post_data_json["guidance"] == "shortest_path"
+    pg.select_option("#guidance", "paper")
+    assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
