@@ -10,8 +10,14 @@ writes <out>/benchmarks.md, <out>/benchmarks.json and <out>/img/*.png.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+
+# One BLAS thread: the SLSQP baseline's numpy calls otherwise spawn threads that fight the
+# planner and each other for this machine's 2 cores, and its timings become meaningless.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -99,7 +99,9 @@ def _plt():
 EXAMPLE = ("paper", 1, "length", "first_feasible", 3)
 
 
-def _missions(res: dict[str, Any], kind: str, obj: str, pol: str, m: int = 3) -> list[dict[str, Any]]:
+def _missions(
+    res: dict[str, Any], kind: str, obj: str, pol: str, m: int = 3, guidance: str = sc.DEFAULT_GUIDANCE
+) -> list[dict[str, Any]]:
     return [
         x
         for x in res["missions"]
@@ -107,6 +109,7 @@ def _missions(res: dict[str, Any], kind: str, obj: str, pol: str, m: int = 3) ->
         and x["objective"] == obj
         and x["policy"] == pol
         and x["m"] == m
+        and x.get("guidance", "paper") == guidance
         and not x["full_knowledge"]
     ]
 
@@ -114,7 +117,12 @@ def _missions(res: dict[str, Any], kind: str, obj: str, pol: str, m: int = 3) ->
 def plot_latency(res: dict[str, Any], path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4))
-    allv = [w for x in res["missions"] if not x["full_knowledge"] for w in x["window_ms"]]
+    allv = [
+        w
+        for x in res["missions"]
+        if not x["full_knowledge"] and x.get("guidance", "paper") == sc.DEFAULT_GUIDANCE
+        for w in x["window_ms"]
+    ]
     lo = max(min(allv, default=0.1), 0.05)
     hi = max(allv, default=1000.0)
     bins = np.logspace(math.log10(lo), math.log10(hi * 1.01), 40)
@@ -314,7 +322,9 @@ def markdown(res: dict[str, Any]) -> str:
         f"Paper random fields (40–60 circles of radius 4–7): {cfg['paper_fields']} seeds for the length "
         f"objective, {cfg['paper_fields_other']} for time and energy; dense fields (80–120 circles of "
         f"radius 2–5, corridor checked): {cfg['dense_fields']} seeds per objective; m = 4: "
-        f"{cfg['m4_fields']} paper fields. Start policy `paper` solves the paper's three starts (and "
+        f"{cfg['m4_fields']} paper fields. Studies 1–7 use the planner's default guidance "
+        f"(`{res['uavplan_defaults'].get('guidance', 'paper')}`; study 8 compares both modes). "
+        "Start policy `paper` solves the paper's three starts (and "
         "more when all fail) and keeps the best; `first_feasible` stops at the first feasible one. "
         "*Violations* are counted by the independent verifier on every committed path (arrived or not) "
         "and must be 0. *Short last segment* counts arriving missions whose final segment is shorter "
@@ -368,7 +378,12 @@ def markdown(res: dict[str, Any]) -> str:
     a("")
     fails: dict[str, list[str]] = {}
     for x in res["missions"]:
-        if x["set"] in ("paper", "dense") and not x["full_knowledge"] and not x["reached_goal"]:
+        if (
+            x["set"] in ("paper", "dense")
+            and x.get("guidance", "paper") == sc.DEFAULT_GUIDANCE
+            and not x["full_knowledge"]
+            and not x["reached_goal"]
+        ):
             k = f"{x['set']} m={x['m']}, {x['objective']}, `{x['policy']}`"
             fails.setdefault(k, []).append(str(x["seed"]))
     if fails:
@@ -604,6 +619,7 @@ def markdown(res: dict[str, Any]) -> str:
     a("![Figure 7](img/figure7.png)")
     a("")
     ompl_section(res, a)
+    guidance_section(res, a)
     a("## Not included")
     a("")
     if not (st.get("ompl") or {}).get("available"):
@@ -614,6 +630,99 @@ def markdown(res: dict[str, Any]) -> str:
     )
     a("")
     return "\n".join(L)
+
+
+def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
+    s8 = res["studies"].get("guidance")
+    if not s8:
+        return
+    a("## 8. Guidance: shortest-path cost-to-go against the straight line")
+    a("")
+    a(
+        "`guidance: paper` scores the way from a window's end to the goal by the straight line, as the "
+        "paper does; `shortest_path` by the exact shortest path around the static obstacles seen so far "
+        "(circle tangent graph in the core, `crates/planner/src/guidance.rs`), with a guide-following "
+        "start and the stuck detector. Sets: the trap scenarios (`uavplan.trap_scenarios()`: five "
+        "U-shaped walls of overlapping circles opening toward the start, three walls with one gap near "
+        "an end, a baffle), the dense fields and the paper fields, every objective, both start policies. "
+        "Every committed path is checked by the independent verifier. *Objective ratio* is the mean of "
+        "guided / paper of the optimised quantity (length m, flight time s, energy J) over the fields "
+        "both modes finish; *p50 ratio* is guided / paper of the median window time, same run."
+    )
+    a("")
+    rows = []
+    for c in s8["comparisons"]:
+        rows.append(
+            [
+                c["set"],
+                c["objective"],
+                f"`{c['policy']}`",
+                f"{c['arrived_paper']}/{c['fields']}",
+                f"{c['arrived_guided']}/{c['fields']}",
+                c["both_arrived"],
+                _f(c["objective_ratio_mean"], 3),
+                _f(c["window_p50_paper_ms"], 2),
+                _f(c["window_p50_guided_ms"], 2),
+                _f(c["window_p50_ratio"], 2),
+            ]
+        )
+    a(
+        _table(
+            [
+                "set",
+                "objective",
+                "policy",
+                "arrived, paper",
+                "arrived, shortest_path",
+                "both arrived",
+                "objective ratio",
+                "window p50 ms, paper",
+                "window p50 ms, guided",
+                "p50 ratio",
+            ],
+            rows,
+        )
+    )
+    a("")
+    vio = sum(r["violations"] for r in s8["rows"])
+    rer = sum(r.get("reroutes", 0) for r in s8["rows"] if r["guidance"] == "shortest_path")
+    a(f"Verifier violations over every mission of this study: {vio}. Re-routes by the stuck detector: {rer}.")
+    a("")
+    fails = [
+        f"{r['set']}, {r['objective']}, `{r['policy']}`, `{r['guidance']}`: "
+        + ", ".join(map(str, r["failed"]))
+        for r in s8["rows"]
+        if r["failed"]
+    ]
+    if fails:
+        a("Missions that did not arrive (trap indices or seeds):")
+        a("")
+        for f in fails:
+            a(f"- {f}")
+        a("")
+
+
+def guidance_summary(s8: dict[str, Any]) -> dict[str, Any]:
+    """The issue's bar, per start policy: guided arrival on traps + dense, the optimised objective
+    on paper fields (guided / paper, mean over objectives and fields), window p50 ratio."""
+    out: dict[str, Any] = {}
+    for pol in sc.POLICIES:
+        hard = [c for c in s8["comparisons"] if c["policy"] == pol and c["set"] in ("trap", "dense")]
+        paper = [c for c in s8["comparisons"] if c["policy"] == pol and c["set"] == "paper"]
+        n = sum(c["fields"] for c in hard)
+        ratios = [c["objective_ratio_mean"] for c in paper if c["objective_ratio_mean"] is not None]
+        lat = [c["window_p50_ratio"] for c in s8["comparisons"] if c["policy"] == pol]
+        out[pol] = {
+            "hard_missions": n,
+            "hard_arrived_guided": sum(c["arrived_guided"] for c in hard),
+            "hard_arrived_paper": sum(c["arrived_paper"] for c in hard),
+            "paper_objective_ratio": sc.mean(ratios),
+            "paper_arrived_guided": sum(c["arrived_guided"] for c in paper),
+            "paper_arrived_paper": sum(c["arrived_paper"] for c in paper),
+            "paper_fields": sum(c["fields"] for c in paper),
+            "window_p50_ratio_median": sc.med(x for x in lat if x is not None),
+        }
+    return out
 
 
 def ompl_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
@@ -767,6 +876,17 @@ def headline(st: dict[str, Any]) -> list[str]:
             f"median {_f(first_ms, 1)} ms; {sm['paths_with_corners']}/{sm['solved']} polylines have corners "
             f"(median {_f(sm['corners_median'], 0)}), each breaking the turn radius."
         )
+    s8 = st.get("guidance")
+    if s8:
+        for pol, g in guidance_summary(s8).items():
+            out.append(
+                f"Guidance `shortest_path` vs `paper`, `{pol}`: trap + dense scenarios arrived "
+                f"{g['hard_arrived_guided']}/{g['hard_missions']} vs {g['hard_arrived_paper']}/"
+                f"{g['hard_missions']}; paper fields {g['paper_arrived_guided']}/{g['paper_fields']} vs "
+                f"{g['paper_arrived_paper']}/{g['paper_fields']}, optimised objective guided / paper "
+                f"{_f(g['paper_objective_ratio'], 3)} (mean, fields both finish); median window time "
+                f"{_f(g['window_p50_ratio_median'], 2)}× paper mode's."
+            )
     return out
 
 
@@ -801,6 +921,7 @@ def run_all(out: Path, quick: bool = False, scenario_dir: Path | None = None) ->
     studies["full_knowledge"] = sc.study_full_knowledge(run, cfg)
     studies["figure7"] = sc.study_figure7(run, cfg)
     studies["ompl"] = sc.study_ompl(run, cfg, progress)
+    studies["guidance"] = sc.study_guidance(run, cfg)
     progress.close()
     mach["load_average_at_end"] = list(os.getloadavg())
 

@@ -29,6 +29,8 @@ from bench.verifier import optimal_energy_per_metre, verify_mission
 
 OBJECTIVES = ("length", "time", "energy")
 POLICIES = ("paper", "first_feasible")
+#: Studies 1-7 run the planner's default guidance; study 8 compares both.
+DEFAULT_GUIDANCE: str = uavplan.defaults()["guidance"]
 
 #: Table 1 of the paper (Figure 10 scenario): objective -> (time s, length m, energy J).
 PAPER_TABLE1 = {
@@ -60,6 +62,9 @@ class Config:
     ompl_fields: int = 100  # study 7, paper fields 1..n (length objective's set)
     ompl_time_budget_s: float = 1.0  # study 7, per field
     ompl_planner: str = "RRTstar"
+    guidance_traps: tuple[int, ...] = tuple(range(9))  # study 8, indices into trap_scenarios()
+    guidance_dense_fields: int = 20  # study 8, per objective
+    guidance_paper_fields: int = 100  # study 8, length; time and energy use paper_fields_other
     quick: bool = False
 
     @classmethod
@@ -83,6 +88,9 @@ class Config:
             fig7_m=(1, 2, 3),
             ompl_fields=2,
             ompl_time_budget_s=0.1,
+            guidance_traps=(1, 5),
+            guidance_dense_fields=1,
+            guidance_paper_fields=2,
             quick=True,
         )
 
@@ -151,8 +159,17 @@ def mean(values: Iterable[float]) -> float | None:
     return float(statistics.fmean(v)) if v else None
 
 
-def scenario(kind: str, seed: int, objective: str, policy: str = "paper", m: int = 3) -> dict[str, Any]:
-    if kind == "paper":
+def scenario(
+    kind: str,
+    seed: int,
+    objective: str,
+    policy: str = "paper",
+    m: int = 3,
+    guidance: str = DEFAULT_GUIDANCE,
+) -> dict[str, Any]:
+    if kind == "trap":
+        doc = uavplan.trap_scenarios(objective)[seed]
+    elif kind == "paper":
         doc = scenarios.paper_random(seed, objective)
     elif kind == "dense":
         doc = scenarios.dense(seed, objective)
@@ -163,6 +180,7 @@ def scenario(kind: str, seed: int, objective: str, policy: str = "paper", m: int
         raise ValueError(kind)
     doc["start_policy"] = policy
     doc["segments_per_window"] = m
+    doc["guidance"] = guidance
     return doc
 
 
@@ -170,7 +188,7 @@ def scenario(kind: str, seed: int, objective: str, policy: str = "paper", m: int
 class Mission:
     """One planned mission, verified."""
 
-    key: tuple[str, int, str, str, int]
+    key: tuple[str, int, str, str, int, str]  # set, seed, objective, policy, m, guidance
     status: str
     reached: bool
     reason: str | None
@@ -184,15 +202,17 @@ class Mission:
     control_points: np.ndarray = field(repr=False)
     full_knowledge: bool = False
     short_last: bool = False  # ended with the documented short arrival segment
+    reroutes: int = 0  # corridors the stuck detector gave up
 
     def summary(self) -> dict[str, Any]:
-        kind, seed, obj, pol, m = self.key
+        kind, seed, obj, pol, m, guidance = self.key
         return {
             "set": kind,
             "seed": seed,
             "objective": obj,
             "policy": pol,
             "m": m,
+            "guidance": guidance,
             "full_knowledge": self.full_knowledge,
             "status": self.status,
             "reached_goal": self.reached,
@@ -245,13 +265,20 @@ class Runner:
             self.progress.step(label)
 
     def mission(
-        self, kind: str, seed: int, objective: str, policy: str = "paper", m: int = 3, full: bool = False
+        self,
+        kind: str,
+        seed: int,
+        objective: str,
+        policy: str = "paper",
+        m: int = 3,
+        full: bool = False,
+        guidance: str = DEFAULT_GUIDANCE,
     ) -> Mission:
-        key = (kind, seed, objective, policy, m)
+        key = (kind, seed, objective, policy, m, guidance)
         ck = (*key, full)
         if ck in self.cache:
             return self.cache[ck]
-        doc = scenario(kind, seed, objective, policy, m)
+        doc = scenario(kind, seed, objective, policy, m, guidance)
         plan: Callable[..., Any] = uavplan.plan_full_knowledge if full else uavplan.plan_mission
         tic = time.perf_counter()
         try:
@@ -275,6 +302,7 @@ class Runner:
                 max_speed=float(rep.max_speed) if res.segments else float("nan"),
                 control_points=res.control_points,
                 full_knowledge=full,
+                reroutes=int(d.get("reroutes", 0)),
             )
         except uavplan.PlanningError as e:  # no plan at all
             out = Mission(
@@ -293,7 +321,8 @@ class Runner:
                 full_knowledge=full,
             )
         self.cache[ck] = out
-        self._tick(f"{'fk ' if full else ''}{kind}-{seed} {objective} {policy} m={m}")
+        g = " guided" if guidance != "paper" else ""
+        self._tick(f"{'fk ' if full else ''}{kind}-{seed} {objective} {policy} m={m}{g}")
         return out
 
 
@@ -729,6 +758,73 @@ def _ompl_version() -> str:
         return "n/a"
 
 
+# ---------------------------------------------------------------------------
+# Study 8: guidance (shortest-path cost-to-go) against the paper's straight line
+# ---------------------------------------------------------------------------
+
+GUIDANCE = ("paper", "shortest_path")
+#: The metric each objective optimises, as the mission reports it.
+OBJECTIVE_METRIC = {"length": "length", "time": "time", "energy": "energy"}
+
+
+def _guidance_sets(cfg: Config, obj: str) -> list[tuple[str, list[int]]]:
+    paper_n = (
+        cfg.guidance_paper_fields
+        if obj == "length"
+        else min(cfg.guidance_paper_fields, cfg.paper_fields_other)
+    )
+    return [
+        ("trap", list(cfg.guidance_traps)),
+        ("dense", _fields(cfg.guidance_dense_fields)),
+        ("paper", _fields(paper_n)),
+    ]
+
+
+def study_guidance(run: Runner, cfg: Config) -> dict[str, Any]:
+    """Both guidance modes on the trap, dense and paper sets, every objective and start policy:
+    arrival, violations, latency, and the optimised objective on fields both modes finish."""
+    rows, comparisons = [], []
+    for obj in cfg.objectives:
+        for kind, seeds in _guidance_sets(cfg, obj):
+            for pol in POLICIES:
+                by_mode = {g: [run.mission(kind, s, obj, pol, guidance=g) for s in seeds] for g in GUIDANCE}
+                for g, ms in by_mode.items():
+                    row = _success_row(kind, kind, obj, pol, 3, ms)
+                    row["guidance"] = g
+                    row["reroutes"] = sum(x.reroutes for x in ms)
+                    row["failed"] = [x.key[1] for x in ms if not x.reached]
+                    rows.append(row)
+                metric = OBJECTIVE_METRIC[obj]
+                both = [
+                    (a.metrics[metric], b.metrics[metric])
+                    for a, b in zip(by_mode["paper"], by_mode["shortest_path"], strict=True)
+                    if a.reached and b.reached
+                ]
+                lat = {g: pct([w for x in ms for w in x.window_ms], 50) for g, ms in by_mode.items()}
+                comparisons.append(
+                    {
+                        "set": kind,
+                        "objective": obj,
+                        "policy": pol,
+                        "fields": len(seeds),
+                        "arrived_paper": sum(x.reached for x in by_mode["paper"]),
+                        "arrived_guided": sum(x.reached for x in by_mode["shortest_path"]),
+                        "both_arrived": len(both),
+                        "objective_mean_paper": mean(a for a, _ in both),
+                        "objective_mean_guided": mean(b for _, b in both),
+                        "objective_ratio_mean": mean(b / a for a, b in both if a > 0),
+                        "window_p50_paper_ms": lat["paper"],
+                        "window_p50_guided_ms": lat["shortest_path"],
+                        "window_p50_ratio": (
+                            lat["shortest_path"] / lat["paper"]
+                            if lat["paper"] and lat["shortest_path"] is not None
+                            else None
+                        ),
+                    }
+                )
+    return {"rows": rows, "comparisons": comparisons}
+
+
 def planned_units(cfg: Config) -> int:
     """How many progress steps a run takes (missions plus baseline runs)."""
     keys: set[tuple[Any, ...]] = set()
@@ -755,5 +851,10 @@ def planned_units(cfg: Config) -> int:
         keys.update(("paper", s, "length", "paper", m, False) for m in cfg.fig7_m)
     for pol in POLICIES:  # study 7 compares with these (already counted when ompl_fields <= paper_fields)
         keys.update(("paper", s, "length", pol, 3, False) for s in _fields(cfg.ompl_fields))
+    for obj in cfg.objectives:
+        for kind, seeds in _guidance_sets(cfg, obj):
+            for pol in POLICIES:
+                keys.update((kind, s, obj, pol, 3, False, g) for s in seeds for g in GUIDANCE)
     ompl_units = cfg.ompl_fields if ompl_baseline.available() else 0
+    keys = {k if len(k) == 7 else (*k, DEFAULT_GUIDANCE) for k in keys}
     return len(keys) + cfg.slsqp_fields + cfg.slsqp_rescued_fields + ompl_units

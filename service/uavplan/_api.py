@@ -156,8 +156,9 @@ def defaults() -> dict[str, Any]:
 
 def trap_scenarios(objective: str = "length") -> list[dict[str, Any]]:
     """The guidance study's traps as scenario documents: U-shaped walls of
-    overlapping circles opening toward the start, in five sizes, and a long
-    wall with one gap near its end, in three widths (built by the core)."""
+    overlapping circles opening toward the start, in five sizes, a long wall
+    with one gap near its end, in three widths, and a baffle (a gap the
+    aircraft cannot use), all built by the core."""
     docs = _call(_core.trap_scenarios_json())
     for d in docs:
         d["objective"] = objective

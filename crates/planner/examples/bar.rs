@@ -59,6 +59,7 @@ fn main() {
         let mut missions = Vec::new();
         let mut solves = Vec::new();
         let mut failed: Vec<String> = Vec::new();
+        let mut flown: Vec<f64> = Vec::new();
         for base in &scenarios {
             let mut s = base.clone();
             s.guidance = guidance;
@@ -69,6 +70,9 @@ fn main() {
             tune(&mut mission.config.scp);
             let r = plan_mission(&mission, None).expect("valid scenario");
             reached += r.reached_goal() as usize;
+            if r.reached_goal() {
+                flown.push(r.metrics.length);
+            }
             if !r.reached_goal() {
                 failed.push(format!(
                     "{}:{:?}",
@@ -95,13 +99,14 @@ fn main() {
             solves.extend(r.windows.iter().map(|w| w.stats.solves as f64));
         }
         println!(
-            "{:<7} {policy:?} {guidance:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms, solves/window median {} mean {:.1}",
+            "{:<7} {policy:?} {guidance:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms, solves/window median {} mean {:.1}, length mean {:.2} m",
             objective.name(),
             pct(&mut windows, 0.5),
             pct(&mut windows, 0.99),
             pct(&mut missions, 0.5),
             pct(&mut solves, 0.5),
-            solves.iter().sum::<f64>() / solves.len() as f64
+            solves.iter().sum::<f64>() / solves.len() as f64,
+            flown.iter().sum::<f64>() / flown.len().max(1) as f64
         );
         if !failed.is_empty() {
             println!("  failed: {}", failed.join(" "));

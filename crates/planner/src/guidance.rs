@@ -25,9 +25,11 @@ use std::f64::consts::{PI, TAU};
 #[serde(rename_all = "snake_case")]
 pub enum Guidance {
     /// The straight-line distance ℓ_f, exactly as the paper.
-    #[default]
     Paper,
-    /// The shortest-path distance around the remembered static obstacles.
+    /// The shortest-path distance around the remembered static obstacles:
+    /// the default, as it arrives more often at no cost in the objective
+    /// (docs/benchmarks.md, study 8).
+    #[default]
     ShortestPath,
 }
 

@@ -42,7 +42,7 @@ impl Default for PlannerConfig {
             field_of_view: None,
             safety_margin: 0.0,
             start_policy: StartPolicy::Paper,
-            guidance: Guidance::Paper,
+            guidance: Guidance::ShortestPath,
             scp: ScpSettings::default(),
         }
     }
@@ -379,8 +379,8 @@ fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKin
 /// Whether the chain ends where the aircraft could hold: a circle of the
 /// loiter radius, tangent to the final heading on either side, clear of every
 /// static obstacle in view. A plan that ends without one may have flown into
-/// a pocket that no later window can leave, so such plans are kept only
-/// when nothing better is found. A heuristic, not a proof of recursive
+/// a pocket that no later window can leave, so among the starts solved such
+/// plans are kept only when no other is feasible. A heuristic, not a proof of recursive
 /// feasibility: moving obstacles and unseen ones are not considered.
 fn ends_with_room_to_hold(
     curves: &[QuadBezier],
@@ -601,16 +601,14 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             &mut stats,
             &mut deadline_reached,
         );
-        if unsettled(&best) && !deadline_reached {
+        // The fan is a rescue for feasibility only: sought for room to hold
+        // as well, its wide guesses buy safe ends with long detours.
+        if best.is_none() && !deadline_reached {
             // Many extra starts, each given fewer iterations: a rescue that
             // needs more is rarely found by a fan guess anyway.
             let fan = WindowProblem {
                 settings: ScpSettings {
-                    max_iterations: base.settings.max_iterations.min(if best.is_some() {
-                        6
-                    } else {
-                        12
-                    }),
+                    max_iterations: base.settings.max_iterations.min(12),
                     ..base.settings
                 },
                 ..base.clone()
