@@ -27,14 +27,29 @@ import httpx
 from uavplan import scenarios
 
 
-def window(seed: int) -> dict[str, Any]:
+def window(seed: int, policy: str | None = None, state: str = "start") -> dict[str, Any]:
+    """A ``POST /plan`` body on paper field ``seed``: the mission's first window (heading free), or
+    with ``state="mid"`` the window after four committed segments (position, velocity and time from a
+    planned mission), as a fleet in flight sends it."""
     doc = scenarios.paper_random(seed)
-    return {
-        "state": {"position": doc["start"], "time": 0.0},
+    st: dict[str, Any] = {"position": doc["start"], "time": 0.0}
+    if state == "mid":
+        import uavplan
+
+        cp = uavplan.plan_mission(doc).control_points
+        k = min(4, len(cp)) - 1
+        p1, p2 = cp[k][1], cp[k][2]
+        dt = doc["limits"]["segment_time"]
+        st = {"position": p2.tolist(), "velocity": (2.0 * (p2 - p1) / dt).tolist(), "time": (k + 1) * dt}
+    body = {
+        "state": st,
         "goal": doc["goal"],
         "static_obstacles": doc["static_obstacles"],
         "objective": "length",
     }
+    if policy is not None:
+        body["start_policy"] = policy
+    return body
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -139,9 +154,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--warmup", type=int, default=20, help="unmeasured requests first")
     p.add_argument("--api-key", default=os.environ.get("UAVPLAN_API_KEY"))
     p.add_argument("--json", default=None, help="also write the results here")
+    p.add_argument("--policy", default=None, help="start_policy of the requests (default: the server's)")
+    p.add_argument("--state", choices=["start", "mid"], default="start", help="first or mid-mission windows")
     args = p.parse_args(argv)
 
-    bodies = [json.dumps(window(seed)).encode() for seed in range(1, 11)]
+    bodies = [json.dumps(window(seed, args.policy, args.state)).encode() for seed in range(1, 11)]
     headers = {"X-API-Key": args.api_key} if args.api_key and args.url else {}
     proc = None
     url = args.url

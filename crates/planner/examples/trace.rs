@@ -8,6 +8,10 @@ fn main() {
     let which = args.get(1).map(String::as_str).unwrap_or("1");
     let mut s = match which.strip_prefix("trap") {
         _ if which == "baffle" => Scenario::baffle(),
+        _ if which.ends_with(".json") => {
+            let text = std::fs::read_to_string(which).expect("a readable scenario file");
+            serde_json::from_str(&text).expect("a scenario document")
+        }
         Some(k) => Scenario::trap_set()[k.parse::<usize>().unwrap_or(0)].clone(),
         None => match which.strip_prefix("dense") {
             Some(k) => Scenario::dense_random(k.parse().unwrap_or(1)),

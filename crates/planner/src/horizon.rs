@@ -42,7 +42,7 @@ impl Default for PlannerConfig {
             field_of_view: None,
             safety_margin: 0.0,
             start_policy: StartPolicy::Paper,
-            guidance: Guidance::ShortestPath,
+            guidance: Guidance::Paper,
             scp: ScpSettings::default(),
         }
     }

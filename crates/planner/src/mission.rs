@@ -269,10 +269,12 @@ impl<'m> MapMemory<'m> {
         self.guide = Some(GuideMap::new(self.mission.goal, remembered));
     }
 
-    fn observe(&mut self, state: &State) {
+    /// Takes in what is in view from `state`; true when the map grew (the
+    /// guide's distances then jump up, which is not a lack of progress).
+    fn observe(&mut self, state: &State) -> bool {
         let config = &self.mission.config;
         if config.guidance != Guidance::ShortestPath {
-            return;
+            return false;
         }
         let field = &self.mission.field;
         let view = field.in_view(
@@ -294,6 +296,7 @@ impl<'m> MapMemory<'m> {
         if grew {
             self.rebuild();
         }
+        grew
     }
 }
 
@@ -332,7 +335,10 @@ pub fn plan_mission(
             break;
         }
         let t_window = Instant::now();
-        memory.observe(&state);
+        if memory.observe(&state) {
+            // Progress is judged against the map as it is now.
+            best_distance = best_distance.max(memory.distance_to_go(state.position));
+        }
         let req = WindowRequest {
             state,
             goal: mission.goal,
