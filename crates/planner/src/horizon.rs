@@ -563,7 +563,12 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             if short_last && (best.is_some() || distance >= limits.min_length) {
                 break;
             }
-            for k in k_lo..=k_hi {
+            // More segments than k_hi only when no quicker arrival exists:
+            // from close to the goal at a bad angle, the way in is a loop.
+            for k in k_lo..=m {
+                if k > k_hi && best.is_some() {
+                    break;
+                }
                 let problem = WindowProblem {
                     segments: k,
                     terminal: true,
