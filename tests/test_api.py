@@ -784,6 +784,19 @@ def test_bad_guidance_or_start_policy_is_422_naming_it(client: TestClient, field
     assert_error(client.post("/missions", json=mission), 422, field, allowed)
 
 
+def test_room_to_hold_is_a_strict_boolean_and_reaches_the_planner(client: TestClient) -> None:
+    for bad in ("yes", 1, None):
+        plan = {**window_request(), "room_to_hold": bad}
+        assert_error(client.post("/plan", json=plan), 422, "room_to_hold")
+        mission = {**scenarios.figure9("paper"), "room_to_hold": bad}
+        assert_error(client.post("/missions", json=mission), 422, "room_to_hold")
+    # Off, the planner still reports whether the plan it chose holds, as a boolean.
+    for prefer in (True, False):
+        resp = client.post("/plan", json={**window_request(), "room_to_hold": prefer})
+        assert resp.status_code == 200, resp.text
+        assert isinstance(resp.json()["room_to_hold"], bool)
+
+
 def test_openapi_lists_guidance_on_plan_and_scenario(client: TestClient) -> None:
     spec = client.get("/openapi.json").json()
     schemas = spec["components"]["schemas"]

@@ -276,3 +276,62 @@ def test_room_to_hold_and_reroutes_are_reported(guidance):
     m = uavplan.plan_mission(doc).to_dict()
     assert type(m["reroutes"]) is int and m["reroutes"] >= 0
     assert m["windows"] and all(isinstance(win["room_to_hold"], bool) for win in m["windows"])
+
+
+def _loiter_radius(limits: dict) -> float:
+    """The holding circle the planner must leave room for, from its definition: the smallest R with
+    R cos(l_min / 2R) >= r_turn (a quadratic Bezier between the tangents of an l_min arc of radius R
+    peaks at curvature 1 / (R cos(theta / 2))), plus 5%. Solved here by plain bisection."""
+    r, lmin = limits["min_turn_radius"], limits["min_length"]
+    lo, hi = max(r, lmin / math.pi), r + lmin
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if mid * math.cos(lmin / (2 * mid)) >= r else (mid, hi)
+    return 1.05 * hi
+
+
+def _ends_with_room(cp: np.ndarray, statics: list[dict], radius: float) -> bool:
+    end, heading = cp[-1][2], cp[-1][2] - cp[-1][1]
+    normal = np.array([-heading[1], heading[0]]) / np.linalg.norm(heading)
+    return any(
+        all(
+            np.linalg.norm(end + side * radius * normal - np.asarray(o["center"])) >= o["radius"] + radius
+            for o in statics
+        )
+        for side in (1.0, -1.0)
+    )
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("prefer", [True, False])
+def test_room_to_hold_is_reported_truthfully_with_the_preference_on_or_off(seed, prefer):
+    # Mid-mission windows in a paper field: the flag must agree with an independent check of the
+    # holding circle at the plan's end against every static obstacle in view, whichever the setting.
+    doc = scenarios.paper_random(seed)
+    statics = doc["static_obstacles"]
+    cp = uavplan.plan_mission(doc).control_points
+    radius = _loiter_radius(doc["limits"])
+    for k in range(2, min(6, len(cp) - 3)):
+        p1, p2 = cp[k][1], cp[k][2]
+        state = {"position": p2.tolist(), "velocity": (2 * (p2 - p1)).tolist(), "time": float(k + 1)}
+        r = uavplan.plan_window(state, doc["goal"], statics, room_to_hold=prefer)
+        report = verify_path(
+            r.control_points,
+            r.start_times,
+            static_obstacles=statics,
+            start=state["position"],
+            start_velocity=state["velocity"],
+            check_goal=False,
+            check_start_time=False,
+        )
+        assert report.ok, report.violations
+        fov = 3 * doc["limits"]["max_length"]
+        seen = [o for o in statics if np.linalg.norm(np.asarray(o["center"]) - p2) - o["radius"] <= fov]
+        holds = r.reached_goal or _ends_with_room(r.control_points, seen, radius)
+        assert r.to_dict()["room_to_hold"] == holds
+
+
+def test_room_to_hold_must_be_a_boolean():
+    with pytest.raises(uavplan.InvalidInputError) as e:
+        window(room_to_hold="yes")
+    assert e.value.field == "room_to_hold"

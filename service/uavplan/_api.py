@@ -288,6 +288,7 @@ def plan_window(
     safety_margin: float = 0.0,
     start_policy: str | None = None,
     guidance: str | None = None,
+    room_to_hold: bool | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
     time_budget_ms: float | None = None,
 ) -> WindowResult:
@@ -301,7 +302,9 @@ def plan_window(
     ``"first_feasible"``. ``guidance``: ``"paper"`` (straight-line cost-to-go)
     or ``"shortest_path"`` (around every static obstacle given, which then
     acts as the remembered map; only those in the field of view constrain
-    the window). ``None`` takes the planner's default.
+    the window). ``room_to_hold``: prefer plans that end with a clear holding
+    circle (arrives more often in clutter, costs time). ``None`` takes the
+    planner's default.
     """
     doc: dict[str, Any] = {
         "state": _plain(state),
@@ -323,6 +326,8 @@ def plan_window(
         doc["start_policy"] = start_policy
     if guidance is not None:
         doc["guidance"] = guidance
+    if room_to_hold is not None:
+        doc["room_to_hold"] = room_to_hold
     if warm_start is not None:
         ws = _plain(warm_start)
         doc["warm_start"] = [s if isinstance(s, dict) else {"control_points": s} for s in ws]

@@ -13,7 +13,7 @@ fn pct(v: &mut [f64], q: f64) -> f64 {
 }
 
 /// Experiment knobs: BAR_TRUST, BAR_TRUST0, BAR_TOL, BAR_ITERS, BAR_LOITER override the
-/// SCP settings.
+/// SCP settings; BAR_HOLD=0 turns the room-to-hold preference off.
 fn tune(scp: &mut planner::scp::ScpSettings) {
     let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
     if let Some(v) = get("BAR_TRUST") {
@@ -68,6 +68,9 @@ fn main() {
             s.segments_per_window = m;
             let mut mission = s.mission();
             tune(&mut mission.config.scp);
+            if std::env::var("BAR_HOLD").is_ok_and(|v| v == "0") {
+                mission.config.room_to_hold = false;
+            }
             let r = plan_mission(&mission, None).expect("valid scenario");
             reached += r.reached_goal() as usize;
             if r.reached_goal() {

@@ -90,6 +90,7 @@ pub struct WindowRequestDoc {
     pub safety_margin: f64,
     pub start_policy: StartPolicy,
     pub guidance: Guidance,
+    pub room_to_hold: bool,
     /// The previous window's look-ahead segments.
     pub warm_start: Option<Vec<SegmentDoc>>,
     /// Wall-clock budget, ms; the best feasible plan found by then is returned.
@@ -116,6 +117,7 @@ impl Default for WindowRequestDoc {
             safety_margin: c.safety_margin,
             start_policy: c.start_policy,
             guidance: c.guidance,
+            room_to_hold: c.room_to_hold,
             warm_start: None,
             time_budget_ms: None,
         }
@@ -235,6 +237,7 @@ pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError
         safety_margin: doc.safety_margin,
         start_policy: doc.start_policy,
         guidance: doc.guidance,
+        room_to_hold: doc.room_to_hold,
         ..PlannerConfig::default()
     };
     let warm: Option<Vec<Segment>> = doc.warm_start.as_ref().map(|w| {
@@ -392,6 +395,7 @@ pub struct DefaultsDoc {
     pub safety_margin: f64,
     pub start_policy: StartPolicy,
     pub guidance: Guidance,
+    pub room_to_hold: bool,
     pub optimal_speed: f64,
     pub optimal_energy_per_metre: f64,
 }
@@ -408,6 +412,7 @@ pub fn defaults() -> DefaultsDoc {
         safety_margin: c.safety_margin,
         start_policy: c.start_policy,
         guidance: c.guidance,
+        room_to_hold: c.room_to_hold,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
     }

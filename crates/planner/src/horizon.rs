@@ -29,6 +29,10 @@ pub struct PlannerConfig {
     /// Straight-line cost-to-go (the paper) or shortest path around the
     /// remembered static obstacles.
     pub guidance: Guidance,
+    /// Prefer plans that end with room to hold (soft term in the SCP, then
+    /// the choice among the regular starts). Costs SCP iterations and, with
+    /// `FirstFeasible`, more starts; raises arrival in cluttered fields.
+    pub room_to_hold: bool,
     pub scp: ScpSettings,
 }
 
@@ -43,6 +47,7 @@ impl Default for PlannerConfig {
             safety_margin: 0.0,
             start_policy: StartPolicy::Paper,
             guidance: Guidance::Paper,
+            room_to_hold: true,
             scp: ScpSettings::default(),
         }
     }
@@ -406,8 +411,10 @@ fn ends_with_room_to_hold(
 
 struct Best {
     curves: Vec<QuadBezier>,
-    /// Terminal, or ends with room to hold (see `ends_with_room_to_hold`).
+    /// Ranks as safe: holds, or the preference is off.
     safe: bool,
+    /// Terminal, or ends with room to hold (see `ends_with_room_to_hold`).
+    holds: bool,
     objective: f64,
     kind: StartKind,
     terminal: bool,
@@ -487,7 +494,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         limits,
         cost,
         settings: config.scp,
-        loiter_radius: Some(limits.loiter_radius()),
+        loiter_radius: config.room_to_hold.then(|| limits.loiter_radius()),
     };
     // The arrival test uses the way round, not the straight line, so a goal
     // behind a wall is not tried as a terminal window.
@@ -519,9 +526,11 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             stats.solver_failures += outcome.stats.solver_failures;
             stats.max_rows = stats.max_rows.max(outcome.stats.max_rows);
             let feasible = outcome.verdict.is_feasible();
-            let safe = feasible
+            let holds = feasible
                 && (problem.terminal
                     || ends_with_room_to_hold(&outcome.curves, problem.obstacles, loiter));
+            // Without the preference every feasible plan ranks as if it held.
+            let safe = holds || (feasible && !config.room_to_hold);
             // Compare across arrival choices on the exact objective; the time
             // objective of an arriving window is its segment count.
             reports.push(StartReport {
@@ -538,6 +547,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 *best = Some(Best {
                     curves: outcome.curves,
                     safe,
+                    holds,
                     objective: outcome.objective,
                     kind,
                     terminal: problem.terminal,
@@ -659,7 +669,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         segments,
         reaches_goal: best.terminal,
         short_last: best.short_last,
-        room_to_hold: best.safe,
+        room_to_hold: best.holds,
         objective_value: best.objective,
         winning_start: best.kind,
         starts: reports,

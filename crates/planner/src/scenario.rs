@@ -47,6 +47,7 @@ pub struct Scenario {
     pub safety_margin: f64,
     pub start_policy: StartPolicy,
     pub guidance: Guidance,
+    pub room_to_hold: bool,
     pub max_steps: Option<usize>,
 }
 
@@ -68,6 +69,7 @@ impl Default for Scenario {
             safety_margin: config.safety_margin,
             start_policy: config.start_policy,
             guidance: config.guidance,
+            room_to_hold: config.room_to_hold,
             max_steps: None,
         }
     }
@@ -137,6 +139,7 @@ impl Scenario {
             safety_margin: self.safety_margin,
             start_policy: self.start_policy,
             guidance: self.guidance,
+            room_to_hold: self.room_to_hold,
             ..PlannerConfig::default()
         }
     }

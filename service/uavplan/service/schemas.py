@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationInfo, field_validator
 
 from uavplan import defaults as _core_defaults
 from uavplan import scenarios as _scenarios
@@ -162,6 +162,10 @@ class PlanRequest(Strict):
         default=DEFAULTS["guidance"],
         description="shortest_path: cost-to-go around every static obstacle sent (the remembered map)",
     )
+    room_to_hold: StrictBool = Field(
+        default=DEFAULTS["room_to_hold"],
+        description="prefer plans that end with a clear holding circle (arrives more often, costs time)",
+    )
     warm_start: list[WarmSegment] | None = Field(default=None, max_length=MAX_SEGMENTS)
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
@@ -197,6 +201,7 @@ class PlanRequest(Strict):
             "safety_margin": d["safety_margin"],
             "start_policy": d["start_policy"],
             "guidance": d["guidance"],
+            "room_to_hold": d["room_to_hold"],
             "warm_start": d.get("warm_start"),
         }
 
@@ -218,6 +223,7 @@ class Scenario(Strict):
     safety_margin: NonNegLength = DEFAULTS["safety_margin"]
     start_policy: StartPolicy = DEFAULTS["start_policy"]
     guidance: GuidanceMode = DEFAULTS["guidance"]
+    room_to_hold: StrictBool = DEFAULTS["room_to_hold"]
     max_steps: Count | None = Field(default=None, ge=1, le=100_000)
 
     @field_validator("start_velocity")
