@@ -647,7 +647,9 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
         "an end, a baffle), the dense fields and the paper fields, every objective, both start policies. "
         "Every committed path is checked by the independent verifier. *Objective ratio* is the mean of "
         "guided / paper of the optimised quantity (length m, flight time s, energy J) over the fields "
-        "both modes finish; *p50 ratio* is guided / paper of the median window time, same run."
+        "both modes finish; *p50 ratio* is guided / paper of the median window time, same run. "
+        "`shortest_path+hold` also turns on the room-to-hold preference (`room_to_hold`: prefer plans "
+        "that end with a clear holding circle); the other modes run at the default."
     )
     a("")
     rows = []
@@ -657,10 +659,12 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
                 c["set"],
                 c["objective"],
                 f"`{c['policy']}`",
+                f"`{c.get('guided', 'shortest_path')}`",
                 f"{c['arrived_paper']}/{c['fields']}",
                 f"{c['arrived_guided']}/{c['fields']}",
                 c["both_arrived"],
                 _f(c["objective_ratio_mean"], 3),
+                _f(c.get("objective_ratio_median"), 3),
                 _f(c["window_p50_paper_ms"], 2),
                 _f(c["window_p50_guided_ms"], 2),
                 _f(c["window_p50_ratio"], 2),
@@ -672,10 +676,12 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
                 "set",
                 "objective",
                 "policy",
+                "guided mode",
                 "arrived, paper",
-                "arrived, shortest_path",
+                "arrived, guided",
                 "both arrived",
-                "objective ratio",
+                "objective ratio (mean)",
+                "(median)",
                 "window p50 ms, paper",
                 "window p50 ms, guided",
                 "p50 ratio",
@@ -685,7 +691,7 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
     )
     a("")
     vio = sum(r["violations"] for r in s8["rows"])
-    rer = sum(r.get("reroutes", 0) for r in s8["rows"] if r["guidance"] == "shortest_path")
+    rer = sum(r.get("reroutes", 0) for r in s8["rows"] if r["guidance"] != "paper")
     a(f"Verifier violations over every mission of this study: {vio}. Re-routes by the stuck detector: {rer}.")
     a("")
     fails = [
@@ -706,22 +712,32 @@ def guidance_summary(s8: dict[str, Any]) -> dict[str, Any]:
     """The issue's bar, per start policy: guided arrival on traps + dense, the optimised objective
     on paper fields (guided / paper, mean over objectives and fields), window p50 ratio."""
     out: dict[str, Any] = {}
-    for pol in sc.POLICIES:
-        hard = [c for c in s8["comparisons"] if c["policy"] == pol and c["set"] in ("trap", "dense")]
-        paper = [c for c in s8["comparisons"] if c["policy"] == pol and c["set"] == "paper"]
-        n = sum(c["fields"] for c in hard)
-        ratios = [c["objective_ratio_mean"] for c in paper if c["objective_ratio_mean"] is not None]
-        lat = [c["window_p50_ratio"] for c in s8["comparisons"] if c["policy"] == pol]
-        out[pol] = {
-            "hard_missions": n,
-            "hard_arrived_guided": sum(c["arrived_guided"] for c in hard),
-            "hard_arrived_paper": sum(c["arrived_paper"] for c in hard),
-            "paper_objective_ratio": sc.mean(ratios),
-            "paper_arrived_guided": sum(c["arrived_guided"] for c in paper),
-            "paper_arrived_paper": sum(c["arrived_paper"] for c in paper),
-            "paper_fields": sum(c["fields"] for c in paper),
-            "window_p50_ratio_median": sc.med(x for x in lat if x is not None),
-        }
+    for guided in sc.GUIDANCE[1:]:
+        for pol in sc.POLICIES:
+            mine = [
+                c
+                for c in s8["comparisons"]
+                if c.get("guided", "shortest_path") == guided and c["policy"] == pol
+            ]
+            hard = [c for c in mine if c["set"] in ("trap", "dense")]
+            paper = [c for c in mine if c["set"] == "paper"]
+            ratios = [c["objective_ratio_mean"] for c in paper if c["objective_ratio_mean"] is not None]
+            medians = [c.get("objective_ratio_median") for c in paper if c.get("objective_ratio_median")]
+            out[f"{guided}, {pol}"] = {
+                "guided": guided,
+                "policy": pol,
+                "hard_missions": sum(c["fields"] for c in hard),
+                "hard_arrived_guided": sum(c["arrived_guided"] for c in hard),
+                "hard_arrived_paper": sum(c["arrived_paper"] for c in hard),
+                "paper_objective_ratio": sc.mean(ratios),
+                "paper_objective_ratio_median": sc.med(medians),
+                "paper_arrived_guided": sum(c["arrived_guided"] for c in paper),
+                "paper_arrived_paper": sum(c["arrived_paper"] for c in paper),
+                "paper_fields": sum(c["fields"] for c in paper),
+                "window_p50_ratio_median": sc.med(
+                    c["window_p50_ratio"] for c in mine if c["window_p50_ratio"]
+                ),
+            }
     return out
 
 
@@ -878,13 +894,14 @@ def headline(st: dict[str, Any]) -> list[str]:
         )
     s8 = st.get("guidance")
     if s8:
-        for pol, g in guidance_summary(s8).items():
+        for g in guidance_summary(s8).values():
             out.append(
-                f"Guidance `shortest_path` vs `paper`, `{pol}`: trap + dense scenarios arrived "
+                f"Guidance `{g['guided']}` vs `paper`, `{g['policy']}`: trap + dense scenarios arrived "
                 f"{g['hard_arrived_guided']}/{g['hard_missions']} vs {g['hard_arrived_paper']}/"
                 f"{g['hard_missions']}; paper fields {g['paper_arrived_guided']}/{g['paper_fields']} vs "
                 f"{g['paper_arrived_paper']}/{g['paper_fields']}, optimised objective guided / paper "
-                f"{_f(g['paper_objective_ratio'], 3)} (mean, fields both finish); median window time "
+                f"{_f(g['paper_objective_ratio'], 3)} (mean; median "
+                f"{_f(g['paper_objective_ratio_median'], 3)}; fields both finish); median window time "
                 f"{_f(g['window_p50_ratio_median'], 2)}× paper mode's."
             )
     return out

@@ -180,7 +180,11 @@ def scenario(
         raise ValueError(kind)
     doc["start_policy"] = policy
     doc["segments_per_window"] = m
-    doc["guidance"] = guidance
+    # "<mode>+hold": that guidance with the room-to-hold preference on (study 8).
+    mode, _, hold = guidance.partition("+")
+    doc["guidance"] = mode
+    if hold:
+        doc["room_to_hold"] = True
     return doc
 
 
@@ -762,7 +766,9 @@ def _ompl_version() -> str:
 # Study 8: guidance (shortest-path cost-to-go) against the paper's straight line
 # ---------------------------------------------------------------------------
 
-GUIDANCE = ("paper", "shortest_path")
+#: Study 8's modes: paper guidance, shortest-path guidance, and shortest-path guidance with the
+#: room-to-hold preference; each comparison is against "paper".
+GUIDANCE = ("paper", "shortest_path", "shortest_path+hold")
 #: The metric each objective optimises, as the mission reports it.
 OBJECTIVE_METRIC = {"length": "length", "time": "time", "energy": "energy"}
 
@@ -795,33 +801,36 @@ def study_guidance(run: Runner, cfg: Config) -> dict[str, Any]:
                     row["failed"] = [x.key[1] for x in ms if not x.reached]
                     rows.append(row)
                 metric = OBJECTIVE_METRIC[obj]
-                both = [
-                    (a.metrics[metric], b.metrics[metric])
-                    for a, b in zip(by_mode["paper"], by_mode["shortest_path"], strict=True)
-                    if a.reached and b.reached
-                ]
                 lat = {g: pct([w for x in ms for w in x.window_ms], 50) for g, ms in by_mode.items()}
-                comparisons.append(
-                    {
-                        "set": kind,
-                        "objective": obj,
-                        "policy": pol,
-                        "fields": len(seeds),
-                        "arrived_paper": sum(x.reached for x in by_mode["paper"]),
-                        "arrived_guided": sum(x.reached for x in by_mode["shortest_path"]),
-                        "both_arrived": len(both),
-                        "objective_mean_paper": mean(a for a, _ in both),
-                        "objective_mean_guided": mean(b for _, b in both),
-                        "objective_ratio_mean": mean(b / a for a, b in both if a > 0),
-                        "window_p50_paper_ms": lat["paper"],
-                        "window_p50_guided_ms": lat["shortest_path"],
-                        "window_p50_ratio": (
-                            lat["shortest_path"] / lat["paper"]
-                            if lat["paper"] and lat["shortest_path"] is not None
-                            else None
-                        ),
-                    }
-                )
+                for guided in GUIDANCE[1:]:
+                    both = [
+                        (a.metrics[metric], b.metrics[metric])
+                        for a, b in zip(by_mode["paper"], by_mode[guided], strict=True)
+                        if a.reached and b.reached
+                    ]
+                    comparisons.append(
+                        {
+                            "set": kind,
+                            "objective": obj,
+                            "policy": pol,
+                            "guided": guided,
+                            "fields": len(seeds),
+                            "arrived_paper": sum(x.reached for x in by_mode["paper"]),
+                            "arrived_guided": sum(x.reached for x in by_mode[guided]),
+                            "both_arrived": len(both),
+                            "objective_mean_paper": mean(a for a, _ in both),
+                            "objective_mean_guided": mean(b for _, b in both),
+                            "objective_ratio_mean": mean(b / a for a, b in both if a > 0),
+                            "objective_ratio_median": med(b / a for a, b in both if a > 0),
+                            "window_p50_paper_ms": lat["paper"],
+                            "window_p50_guided_ms": lat[guided],
+                            "window_p50_ratio": (
+                                lat[guided] / lat["paper"]
+                                if lat["paper"] and lat[guided] is not None
+                                else None
+                            ),
+                        }
+                    )
     return {"rows": rows, "comparisons": comparisons}
 
 

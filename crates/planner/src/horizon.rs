@@ -30,8 +30,10 @@ pub struct PlannerConfig {
     /// remembered static obstacles.
     pub guidance: Guidance,
     /// Prefer plans that end with room to hold (soft term in the SCP, then
-    /// the choice among the regular starts). Costs SCP iterations and, with
-    /// `FirstFeasible`, more starts; raises arrival in cluttered fields.
+    /// the choice among the regular starts). Off by default: it costs SCP
+    /// iterations and, with `FirstFeasible`, more starts (2–3× the window
+    /// time), buys nothing with paper guidance, and with shortest-path
+    /// guidance raises arrival on dense fields (docs/benchmarks.md, study 8).
     pub room_to_hold: bool,
     pub scp: ScpSettings,
 }
@@ -47,7 +49,7 @@ impl Default for PlannerConfig {
             safety_margin: 0.0,
             start_policy: StartPolicy::Paper,
             guidance: Guidance::Paper,
-            room_to_hold: true,
+            room_to_hold: false,
             scp: ScpSettings::default(),
         }
     }
