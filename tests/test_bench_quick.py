@@ -52,12 +52,25 @@ def test_quick_writes_report_and_json(tmp_path, capsys):
             )
             assert r["ratio"] >= 1 - 1e-9  # never shorter than the exact shortest path
             assert r["corners"] == ompl_baseline.corners(poly)[0] > 0
-        assert "## 7. Sampling-based reference: OMPL" in md and "OMPL `RRTstar`" in res["headline"][-1]
+        assert "## 7. Sampling-based reference: OMPL" in md
+        assert any(line.startswith("OMPL `RRTstar`") for line in res["headline"])
     else:
         assert not s7["available"] and "OMPL (study 7) is not run" in md
 
-    for heading in ("## Machine and versions", "## 1.", "## 2.", "## 3.", "## 4.", "## 5.", "## 6."):
+    for heading in ("## Machine and versions", "## 1.", "## 2.", "## 3.", "## 4.", "## 5.", "## 6.", "## 8."):
         assert heading in md
+
+    # Study 8: every guided mode is compared with paper guidance on the same missions, all verified.
+    s8 = res["studies"]["guidance"]
+    assert {c["guided"] for c in s8["comparisons"]} == {"shortest_path", "shortest_path+hold"}
+    assert sum(r["violations"] for r in s8["rows"]) == 0
+    for c in s8["comparisons"]:
+        key = (c["set"], c["objective"], c["policy"])
+        by = {r["guidance"]: r for r in s8["rows"] if (r["set"], r["objective"], r["policy"]) == key}
+        assert by["paper"]["arrived"] == c["arrived_paper"]
+        assert by[c["guided"]]["arrived"] == c["arrived_guided"]
+        assert c["both_arrived"] <= min(c["arrived_paper"], c["arrived_guided"])
+    assert sum(1 for line in res["headline"] if line.startswith("Guidance `")) == 4
     assert "| --- |" not in md and "|---|" in md  # tables rendered
     assert "img/latency.png" in md and "img/figure7.png" in md
 
