@@ -24,13 +24,12 @@ use std::f64::consts::{PI, TAU};
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Guidance {
-    /// The straight-line distance ℓ_f, exactly as the paper; the default
-    /// until shortest-path guidance is no worse in the objective on the
-    /// paper's fields (docs/benchmarks.md, study 8: it arrives more often,
-    /// but a few long detours make its mean objective 2–4% higher).
-    #[default]
+    /// The straight-line distance ℓ_f, exactly as the paper.
     Paper,
-    /// The shortest-path distance around the remembered static obstacles.
+    /// The shortest-path distance around the remembered static obstacles:
+    /// the default, as it arrives more often at a lower mean objective on
+    /// the benchmark's sets (docs/benchmarks.md, study 8).
+    #[default]
     ShortestPath,
 }
 

@@ -48,7 +48,7 @@ impl Default for PlannerConfig {
             field_of_view: None,
             safety_margin: 0.0,
             start_policy: StartPolicy::Paper,
-            guidance: Guidance::Paper,
+            guidance: Guidance::ShortestPath,
             room_to_hold: false,
             scp: ScpSettings::default(),
         }
