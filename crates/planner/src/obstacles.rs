@@ -219,11 +219,24 @@ mod tests {
                 Vec2::new(px[0], px[1]), Vec2::new(px[2], px[3]), Vec2::new(px[4], px[5]));
             let o = Obstacle::moving(Vec2::new(cx, cy), 3.0, Vec2::new(vx, vy));
             let exact = o.clearance(&seg, t0, dt);
-            let mut brute = f64::INFINITY;
-            for i in 0..=4000 {
-                let s = i as f64 / 4000.0;
-                brute = brute.min((seg.point(s) - o.position(t0 + s * dt)).norm() - 3.0);
+            // Brute force on the squared distance (smooth even where the curve
+            // passes through the centre), on nested grids around the best sample.
+            let sq = |s: f64| (seg.point(s) - o.position(t0 + s * dt)).norm_squared();
+            let (mut lo, mut hi, mut best) = (0.0f64, 1.0f64, 0.0f64);
+            for _ in 0..4 {
+                let n = 2000;
+                let mut best_sq = f64::INFINITY;
+                for i in 0..=n {
+                    let s = lo + (hi - lo) * i as f64 / n as f64;
+                    if sq(s) < best_sq {
+                        best_sq = sq(s);
+                        best = s;
+                    }
+                }
+                let h = 2.0 * (hi - lo) / n as f64;
+                (lo, hi) = ((best - h).max(0.0), (best + h).min(1.0));
             }
+            let brute = sq(best).sqrt() - 3.0;
             prop_assert!(exact <= brute + 1e-12);
             prop_assert!(brute - exact < 1e-3);
         }
