@@ -300,14 +300,7 @@ fn guesses(
     let r = config.limits.min_turn_radius.max(1e-6);
     let max_turn = (l / (2.5 * r)).min(1.0);
     let m = problem.segments as f64;
-    let to_goal = |p: Vec2| {
-        let w = if problem.terminal {
-            problem.goal
-        } else {
-            problem.to_go(p).waypoint
-        };
-        angle_of(&(w - p))
-    };
+    let to_goal = |p: Vec2| heading_from(problem, p);
     let mut out = Vec::new();
     if let Some(prev) = warm_start.filter(|p| !p.is_empty()) {
         let mut curves: Vec<QuadBezier> = prev.iter().map(|s| s.curve).collect();
@@ -359,12 +352,18 @@ fn guesses(
 /// The heading the paper's guesses are built around: the goal line, or with
 /// a guide the line to its first waypoint.
 fn reference_heading(problem: &WindowProblem) -> f64 {
+    heading_from(problem, problem.start)
+}
+
+/// The heading from `p` toward the goal (arriving windows) or the guide's
+/// first waypoint seen from `p`.
+fn heading_from(problem: &WindowProblem, p: Vec2) -> f64 {
     let w = if problem.terminal {
         problem.goal
     } else {
-        problem.to_go(problem.start).waypoint
+        problem.to_go(p).waypoint
     };
-    angle_of(&(w - problem.start))
+    angle_of(&(w - p))
 }
 
 fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<(StartKind, Vec<f64>)> {
