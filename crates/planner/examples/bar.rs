@@ -1,6 +1,6 @@
 //! The bar on the paper's random fields: arrival rate, exact
 //! violations, per-window latency (median, p99) and mission time (median).
-//! `cargo run --release --example bar -- [fields] [policy: paper|first] [m] [guidance: paper|shortest_path] [set: paper|dense]`
+//! `cargo run --release --example bar -- [fields] [policy: paper|first] [m] [guidance: paper|shortest_path] [set: paper|dense|traps|dir/prefix-]`
 use planner::check::{check_chain, Tolerance};
 use planner::horizon::StartPolicy;
 use planner::mission::plan_mission;
@@ -13,7 +13,8 @@ fn pct(v: &mut [f64], q: f64) -> f64 {
 }
 
 /// Experiment knobs: BAR_TRUST, BAR_TRUST0, BAR_TOL, BAR_ITERS, BAR_LOITER override the
-/// SCP settings; BAR_HOLD=0 turns the room-to-hold preference off.
+/// SCP settings; BAR_HOLD=0 turns the room-to-hold preference off;
+/// BAR_TAIL=n sets the viability tail.
 fn tune(scp: &mut planner::scp::ScpSettings) {
     let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
     if let Some(v) = get("BAR_TRUST") {
@@ -50,6 +51,15 @@ fn main() {
     let scenarios: Vec<Scenario> = match set {
         "dense" => (1..=fields).map(Scenario::dense_random).collect(),
         "traps" => Scenario::trap_set(),
+        // A directory of scenario documents named <prefix><seed>.json (the
+        // bench writes the numpy fields as paper_random-<seed>.json).
+        _ if set.contains('/') => (1..=fields)
+            .map(|seed| {
+                let text =
+                    std::fs::read_to_string(format!("{set}{seed}.json")).expect("a scenario file");
+                serde_json::from_str(&text).expect("a scenario document")
+            })
+            .collect(),
         _ => (1..=fields).map(Scenario::paper_random).collect(),
     };
     let fields = scenarios.len();
@@ -60,6 +70,7 @@ fn main() {
         let mut solves = Vec::new();
         let mut failed: Vec<String> = Vec::new();
         let mut flown: Vec<f64> = Vec::new();
+        let mut probe = [0.0f64; 6];
         for base in &scenarios {
             let mut s = base.clone();
             s.guidance = guidance;
@@ -68,6 +79,9 @@ fn main() {
             s.segments_per_window = m;
             let mut mission = s.mission();
             tune(&mut mission.config.scp);
+            if let Some(t) = std::env::var("BAR_TAIL").ok().and_then(|v| v.parse().ok()) {
+                mission.config.viability_tail = t;
+            }
             if std::env::var("BAR_HOLD").is_ok_and(|v| v == "0") {
                 mission.config.room_to_hold = false;
             }
@@ -100,6 +114,14 @@ fn main() {
             windows.extend(r.windows.iter().map(|w| w.wall_time_ms));
             missions.push(r.wall_time_ms);
             solves.extend(r.windows.iter().map(|w| w.stats.solves as f64));
+            for w in &r.windows {
+                probe[0] += w.stats.solves as f64;
+                probe[1] += w.stats.solver_ms;
+                probe[2] += w.stats.ipm_iterations as f64;
+                probe[3] += w.wall_time_ms;
+                probe[4] += w.stats.max_rows as f64;
+                probe[5] += 1.0;
+            }
         }
         println!(
             "{:<7} {policy:?} {guidance:?} m={m}: reached {reached}/{fields}, violations {violations}, window median {:.2} ms p99 {:.2} ms, mission median {:.1} ms, solves/window median {} mean {:.1}, length mean {:.2} m",
@@ -111,6 +133,7 @@ fn main() {
             solves.iter().sum::<f64>() / solves.len() as f64,
             flown.iter().sum::<f64>() / flown.len().max(1) as f64
         );
+        eprintln!("  per solve: clarabel ms/solve {:.3}, ipm/solve {:.1}, wall ms/solve {:.3}, max rows mean {:.0}", probe[1]/probe[0], probe[2]/probe[0], probe[3]/probe[0], probe[4]/probe[5]);
         if !failed.is_empty() {
             println!("  failed: {}", failed.join(" "));
         }

@@ -91,7 +91,8 @@ pub struct WindowRequestDoc {
     pub start_policy: StartPolicy,
     pub guidance: Guidance,
     pub room_to_hold: bool,
-    /// The previous window's look-ahead segments.
+    pub viability_tail: usize,
+    /// The previous window's look-ahead segments (with its tail, if any).
     pub warm_start: Option<Vec<SegmentDoc>>,
     /// Wall-clock budget, ms; the best feasible plan found by then is returned.
     pub time_budget_ms: Option<f64>,
@@ -118,6 +119,7 @@ impl Default for WindowRequestDoc {
             start_policy: c.start_policy,
             guidance: c.guidance,
             room_to_hold: c.room_to_hold,
+            viability_tail: c.viability_tail,
             warm_start: None,
             time_budget_ms: None,
         }
@@ -151,6 +153,9 @@ pub struct WindowResponseDoc {
     /// "ok", or "deadline" when the time budget cut the multi-start short.
     pub status: String,
     pub segments: Vec<SegmentDoc>,
+    /// Flyable segments found beyond the plan (`viability_tail`), not scored;
+    /// send them back after `segments[1:]` as the next warm start.
+    pub tail: Vec<SegmentDoc>,
     /// Segments to fly before planning again.
     pub commit: usize,
     /// The plan ends exactly at the goal.
@@ -175,6 +180,7 @@ impl WindowResponseDoc {
             }
             .to_string(),
             segments: plan.segments.iter().map(SegmentDoc::from_segment).collect(),
+            tail: plan.tail.iter().map(SegmentDoc::from_segment).collect(),
             commit: 1,
             reached_goal: plan.reaches_goal,
             short_last_segment: plan.short_last,
@@ -238,6 +244,7 @@ pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError
         start_policy: doc.start_policy,
         guidance: doc.guidance,
         room_to_hold: doc.room_to_hold,
+        viability_tail: doc.viability_tail,
         ..PlannerConfig::default()
     };
     let warm: Option<Vec<Segment>> = doc.warm_start.as_ref().map(|w| {
@@ -396,6 +403,8 @@ pub struct DefaultsDoc {
     pub start_policy: StartPolicy,
     pub guidance: Guidance,
     pub room_to_hold: bool,
+    pub viability_tail: usize,
+    pub max_viability_tail: usize,
     pub optimal_speed: f64,
     pub optimal_energy_per_metre: f64,
 }
@@ -413,6 +422,8 @@ pub fn defaults() -> DefaultsDoc {
         start_policy: c.start_policy,
         guidance: c.guidance,
         room_to_hold: c.room_to_hold,
+        viability_tail: c.viability_tail,
+        max_viability_tail: crate::horizon::MAX_VIABILITY_TAIL,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
     }

@@ -35,6 +35,10 @@ pub struct PlannerConfig {
     /// time), buys nothing with paper guidance, and with shortest-path
     /// guidance raises arrival on dense fields (docs/benchmarks.md, study 8).
     pub room_to_hold: bool,
+    /// Unscored segments each window must also find flyable beyond its m,
+    /// so that it does not end where no next window can go on (recursive
+    /// feasibility against the obstacles in view). 0 is the paper.
+    pub viability_tail: usize,
     pub scp: ScpSettings,
 }
 
@@ -47,9 +51,10 @@ impl Default for PlannerConfig {
             segments_per_window: 3,
             field_of_view: None,
             safety_margin: 0.0,
-            start_policy: StartPolicy::Paper,
+            start_policy: StartPolicy::FirstFeasible,
             guidance: Guidance::ShortestPath,
             room_to_hold: false,
+            viability_tail: 0,
             scp: ScpSettings::default(),
         }
     }
@@ -59,15 +64,20 @@ impl Default for PlannerConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StartPolicy {
-    /// The paper's three starts, always all of them, best feasible kept; the
-    /// fan of extra starts only when all three fail.
+    /// The paper's three starts (and the guide's), always all of them, best
+    /// feasible kept; the fan of extra starts only when all fail.
     Paper,
-    /// Stop at the first feasible start (warm start first): fastest.
+    /// The same starts in the same order (warm start first), stopping at the
+    /// first feasible one. The default: about 10× less work per window, and
+    /// it arrives at least as often (docs/benchmarks.md, studies 1 and 8).
     FirstFeasible,
 }
 
 /// Maximum number of segments a window may plan.
 pub const MAX_SEGMENTS_PER_WINDOW: usize = 8;
+
+/// Maximum length of the viability tail, segments.
+pub const MAX_VIABILITY_TAIL: usize = 3;
 
 impl PlannerConfig {
     pub fn field_of_view(&self) -> f64 {
@@ -87,6 +97,15 @@ impl PlannerConfig {
                 ),
             ));
         }
+        if self.viability_tail > MAX_VIABILITY_TAIL {
+            return Err(invalid(
+                "viability_tail",
+                format!(
+                    "must be in 0..={MAX_VIABILITY_TAIL}, got {}",
+                    self.viability_tail
+                ),
+            ));
+        }
         if let Some(f) = self.field_of_view {
             crate::error::require_positive("field_of_view", f)?;
         }
@@ -97,7 +116,8 @@ impl PlannerConfig {
         Ok(())
     }
 
-    pub(crate) fn cost(&self) -> CostContext {
+    /// The objective this configuration scores plans by.
+    pub fn cost(&self) -> CostContext {
         CostContext {
             objective: self.objective,
             aircraft: self.aircraft,
@@ -167,7 +187,10 @@ impl Segment {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StartKind {
-    /// The previous window shifted by one, plus 0.75 ℓ_max toward the goal.
+    /// The previous window shifted by one, plus one segment toward the goal
+    /// (the guide's waypoint with guidance) at the objective's cruise length:
+    /// the paper appends 0.75 ℓ_max, which the time and energy objectives
+    /// then spend SCP iterations stretching.
     Previous,
     /// Toward the goal, turning as fast as allowed.
     GoalDirected,
@@ -197,6 +220,9 @@ pub struct StartReport {
 pub struct WindowPlan {
     /// The planned segments; the first is the one to fly.
     pub segments: Vec<Segment>,
+    /// The viability tail found beyond them (see
+    /// `PlannerConfig::viability_tail`); empty when the plan arrives.
+    pub tail: Vec<Segment>,
     /// The plan ends exactly at the goal.
     pub reaches_goal: bool,
     /// The last segment is shorter than ℓ_min (the arrival fallback).
@@ -260,8 +286,8 @@ fn steer(
     let mut d_prev = problem
         .start_tangent
         .unwrap_or_else(|| unit(target(0, p0)) * (0.5 * length));
-    let mut out = Vec::with_capacity(problem.segments);
-    for i in 0..problem.segments {
+    let mut out = Vec::with_capacity(problem.total_segments());
+    for i in 0..problem.total_segments() {
         let heading = angle_of(&d_prev);
         let p1 = p0 + d_prev;
         let turn = wrap(target(i, p1) - heading).clamp(-max_turn, max_turn);
@@ -305,12 +331,12 @@ fn guesses(
     if let Some(prev) = warm_start.filter(|p| !p.is_empty()) {
         let mut curves: Vec<QuadBezier> = prev.iter().map(|s| s.curve).collect();
         curves[0].p[0] = problem.start;
-        curves.truncate(problem.segments);
-        while curves.len() < problem.segments {
+        curves.truncate(problem.total_segments());
+        while curves.len() < problem.total_segments() {
             let last = *curves.last().expect("at least one segment");
             let p0 = last.p[2];
             let p1 = p0 * 2.0 - last.p[1];
-            let p2 = p0 + unit(to_goal(p0)) * (0.75 * config.limits.max_length);
+            let p2 = p0 + unit(to_goal(p0)) * cruise_length(config);
             curves.push(QuadBezier::new(p0, p1, p2));
         }
         if problem.terminal {
@@ -418,6 +444,8 @@ struct Best {
     holds: bool,
     objective: f64,
     kind: StartKind,
+    /// Segments before the viability tail.
+    planned: usize,
     terminal: bool,
     short_last: bool,
     min_clearance: f64,
@@ -467,7 +495,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     let view = req.field.in_view(
         req.state.position,
         req.state.time,
-        m as f64 * dt,
+        (m + config.viability_tail) as f64 * dt,
         config.field_of_view(),
         config.safety_margin,
     );
@@ -487,6 +515,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         start_tangent,
         start_time: req.state.time,
         segments: m,
+        tail: config.viability_tail,
         goal: req.goal,
         terminal: false,
         short_last: false,
@@ -511,6 +540,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     let solve = |problem: &WindowProblem,
                  starts: Vec<(StartKind, Vec<f64>)>,
                  stop_at_first: bool,
+                 prefer_hold: bool,
                  best: &mut Option<Best>,
                  reports: &mut Vec<StartReport>,
                  stats: &mut ScpStats,
@@ -521,17 +551,13 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 return;
             }
             let outcome = Solver::new(problem).run(z0, req.deadline);
-            stats.iterations += outcome.stats.iterations;
-            stats.solves += outcome.stats.solves;
-            stats.rejected_steps += outcome.stats.rejected_steps;
-            stats.solver_failures += outcome.stats.solver_failures;
-            stats.max_rows = stats.max_rows.max(outcome.stats.max_rows);
+            stats.absorb(&outcome.stats);
             let feasible = outcome.verdict.is_feasible();
             let holds = feasible
                 && (problem.terminal
                     || ends_with_room_to_hold(&outcome.curves, problem.obstacles, loiter));
             // Without the preference every feasible plan ranks as if it held.
-            let safe = holds || (feasible && !config.room_to_hold);
+            let safe = holds || (feasible && !prefer_hold);
             // Compare across arrival choices on the exact objective; the time
             // objective of an arriving window is its segment count.
             reports.push(StartReport {
@@ -551,6 +577,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                     holds,
                     objective: outcome.objective,
                     kind,
+                    planned: problem.segments,
                     terminal: problem.terminal,
                     short_last: problem.short_last,
                     min_clearance: outcome.verdict.min_clearance,
@@ -594,6 +621,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                     &problem,
                     starts,
                     true,
+                    config.room_to_hold,
                     &mut best,
                     &mut reports,
                     &mut stats,
@@ -612,6 +640,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             &base,
             starts,
             lazy,
+            config.room_to_hold,
             &mut best,
             &mut reports,
             &mut stats,
@@ -633,6 +662,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 &fan,
                 fan_guesses(&fan, config),
                 true,
+                config.room_to_hold,
                 &mut best,
                 &mut reports,
                 &mut stats,
@@ -656,7 +686,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             Err(PlanError::Infeasible { reason })
         };
     };
-    let segments = best
+    let mut segments: Vec<Segment> = best
         .curves
         .iter()
         .enumerate()
@@ -666,8 +696,10 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             duration: dt,
         })
         .collect();
+    let tail = segments.split_off(best.planned);
     Ok(WindowPlan {
         segments,
+        tail,
         reaches_goal: best.terminal,
         short_last: best.short_last,
         room_to_hold: best.holds,

@@ -360,7 +360,7 @@ pub fn plan_mission(
                     None,
                     plan.wall_time_ms,
                 ));
-                previous = Some(plan.segments);
+                previous = Some([plan.segments, plan.tail].concat());
                 (seg, arrived)
             }
             Err(PlanError::InvalidInput { field, reason }) if index == 0 => {
@@ -544,6 +544,7 @@ pub fn plan_full_knowledge(
             start_tangent: mission.start_velocity.map(|v| v * (0.5 * dt)),
             start_time: 0.0,
             segments: count,
+            tail: 0,
             goal: mission.goal,
             terminal: true,
             guide: None,

@@ -48,6 +48,7 @@ pub struct Scenario {
     pub start_policy: StartPolicy,
     pub guidance: Guidance,
     pub room_to_hold: bool,
+    pub viability_tail: usize,
     pub max_steps: Option<usize>,
 }
 
@@ -70,6 +71,7 @@ impl Default for Scenario {
             start_policy: config.start_policy,
             guidance: config.guidance,
             room_to_hold: config.room_to_hold,
+            viability_tail: config.viability_tail,
             max_steps: None,
         }
     }
@@ -140,6 +142,7 @@ impl Scenario {
             start_policy: self.start_policy,
             guidance: self.guidance,
             room_to_hold: self.room_to_hold,
+            viability_tail: self.viability_tail,
             ..PlannerConfig::default()
         }
     }

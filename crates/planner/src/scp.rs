@@ -79,6 +79,10 @@ pub struct WindowProblem<'a> {
     pub start_tangent: Option<Vec2>,
     pub start_time: f64,
     pub segments: usize,
+    /// Unscored segments after the planned ones that must still be flyable:
+    /// a plan is only kept if it does not end where the aircraft cannot go
+    /// on (a viability tail; ignored when the window arrives).
+    pub tail: usize,
     pub goal: Vec2,
     /// The chain must end exactly at the goal.
     pub terminal: bool,
@@ -108,6 +112,19 @@ pub struct ScpStats {
     pub solver_ms: f64,
     /// Interior-point iterations summed over solves.
     pub ipm_iterations: usize,
+}
+
+impl ScpStats {
+    /// Adds another run's counters (maxima for the row count).
+    pub fn absorb(&mut self, other: &ScpStats) {
+        self.iterations += other.iterations;
+        self.solves += other.solves;
+        self.rejected_steps += other.rejected_steps;
+        self.solver_failures += other.solver_failures;
+        self.max_rows = self.max_rows.max(other.max_rows);
+        self.solver_ms += other.solver_ms;
+        self.ipm_iterations += other.ipm_iterations;
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -171,13 +188,27 @@ impl<'a> WindowProblem<'a> {
 
     /// Number of free points (each contributes x and y to z).
     pub fn free_points(&self) -> usize {
-        self.free_start_tangent() as usize + self.segments - self.terminal as usize
+        self.free_start_tangent() as usize + self.total_segments() - self.terminal as usize
+    }
+
+    /// The planned segments and the viability tail.
+    pub fn total_segments(&self) -> usize {
+        self.segments + if self.terminal { 0 } else { self.tail }
+    }
+
+    /// The planned part of a chain, the one the objective scores.
+    pub fn scored<'c>(&self, curves: &'c [QuadBezier]) -> &'c [QuadBezier] {
+        &curves[..self.segments.min(curves.len())]
+    }
+
+    fn scored_end(&self, curves: &[QuadBezier]) -> Vec2 {
+        self.scored(curves).last().map_or(self.start, |c| c.p[2])
     }
 
     fn chain(&self) -> Chain {
         let nv = self.free_points();
         let mut next = 0;
-        let mut points = Vec::with_capacity(self.segments);
+        let mut points = Vec::with_capacity(self.total_segments());
         let mut p0 = AffinePoint::constant(nv, self.start);
         let mut p1 = match self.start_tangent {
             Some(t) => AffinePoint::constant(nv, self.start + t),
@@ -186,7 +217,7 @@ impl<'a> WindowProblem<'a> {
                 AffinePoint::variable(nv, 0)
             }
         };
-        for i in 0..self.segments {
+        for i in 0..self.total_segments() {
             let p2 = if self.terminal && i + 1 == self.segments {
                 AffinePoint::constant(nv, self.goal)
             } else {
@@ -214,8 +245,8 @@ impl<'a> WindowProblem<'a> {
             Some(t) => self.start + t,
             None => take(&mut k),
         };
-        let mut out = Vec::with_capacity(self.segments);
-        for i in 0..self.segments {
+        let mut out = Vec::with_capacity(self.total_segments());
+        for i in 0..self.total_segments() {
             let p2 = if self.terminal && i + 1 == self.segments {
                 self.goal
             } else {
@@ -234,7 +265,7 @@ impl<'a> WindowProblem<'a> {
         if self.free_start_tangent() {
             z.extend([curves[0].p[1].x, curves[0].p[1].y]);
         }
-        for (i, c) in curves.iter().enumerate().take(self.segments) {
+        for (i, c) in curves.iter().enumerate().take(self.total_segments()) {
             if !(self.terminal && i + 1 == self.segments) {
                 z.extend([c.p[2].x, c.p[2].y]);
             }
@@ -268,13 +299,13 @@ impl<'a> WindowProblem<'a> {
 
     /// The exact objective, in objective units, as the mission reports it.
     pub fn exact_objective(&self, curves: &[QuadBezier]) -> f64 {
-        let end = curves.last().map(|c| c.p[2]).unwrap_or(self.start);
+        let end = self.scored_end(curves);
         let to_go = if self.terminal {
             (self.goal - end).norm()
         } else {
             self.to_go(end).distance_from(end)
         };
-        self.cost.evaluate_with_to_go(curves, to_go)
+        self.cost.evaluate_with_to_go(self.scored(curves), to_go)
     }
 
     pub fn verify(&self, curves: &[QuadBezier]) -> Verdict {
@@ -737,7 +768,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             curvature_dirs,
             slowest,
             energy,
-            to_go: p.to_go(curves.last().map(|c| c.p[2]).unwrap_or(p.start)),
+            to_go: p.to_go(p.scored_end(curves)),
             loiter: self.loiter_model(curves, trust),
         }
     }
@@ -745,7 +776,7 @@ impl<'p, 'a> Solver<'p, 'a> {
     fn loiter_model(&self, curves: &[QuadBezier], trust: f64) -> Option<LoiterModel> {
         let p = self.problem;
         let radius = p.loiter_radius.filter(|_| p.settings.loiter_weight > 0.0)?;
-        let last = curves.last()?;
+        let last = p.scored(curves).last()?;
         // The side with less intrusion now is the one to keep clear.
         let (side, centre) = [1.0, -1.0]
             .into_iter()
@@ -766,7 +797,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             * (side * radius / n);
         let a2 = nalgebra::Matrix2::identity() + m;
         let a1 = -m;
-        let seg = curves.len() - 1;
+        let seg = p.scored(curves).len() - 1;
         let (p1, p2) = (&self.chain.points[seg][1], &self.chain.points[seg][2]);
         let nz = 2 * self.chain.nv;
         let mut gradient = [vec![0.0; nz], vec![0.0; nz]];
@@ -816,20 +847,20 @@ impl<'p, 'a> Solver<'p, 'a> {
                 self.rule.integrate(|t| c.derivative(t).norm()) + lin.length_correction[i]
             })
             .collect();
-        let end = curves.last().map(|c| c.p[2]).unwrap_or(p.start);
+        let end = p.scored_end(curves);
         let to_go = if p.terminal {
             0.0
         } else {
             lin.to_go.distance_from(end)
         };
+        let scored_len = model_len[..p.scored(curves).len()].iter().sum::<f64>();
         match p.cost.objective {
-            Objective::Length => f += model_len.iter().sum::<f64>() + to_go,
+            Objective::Length => f += scored_len + to_go,
             Objective::Time => {
-                f += to_go / p.limits.max_speed()
-                    + self.problem.time_length_weight() * model_len.iter().sum::<f64>()
+                f += to_go / p.limits.max_speed() + self.problem.time_length_weight() * scored_len
             }
             Objective::Energy => {
-                for (i, c) in curves.iter().enumerate() {
+                for (i, c) in p.scored(curves).iter().enumerate() {
                     for ((&t, &w), &(u, s, h, h1, h2)) in self
                         .rule
                         .nodes
@@ -921,7 +952,8 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mu = p.settings.penalty;
         let mut f = p.exact_objective(curves);
         if p.cost.objective == Objective::Time {
-            f += p.time_length_weight() * curves.iter().map(|c| c.arc_length()).sum::<f64>();
+            f += p.time_length_weight()
+                * p.scored(curves).iter().map(|c| c.arc_length()).sum::<f64>();
         }
         let mut viol = 0.0;
         let dt = p.limits.segment_time;
@@ -950,7 +982,7 @@ impl<'p, 'a> Solver<'p, 'a> {
         }
         viol += self.screened_out_violation(lin, curves);
         let loiter = lin.loiter.as_ref().map_or(0.0, |l| {
-            curves
+            p.scored(curves)
                 .last()
                 .and_then(|last| loiter_centre(last, l.side, l.radius))
                 .map_or(0.0, |c| loiter_intrusion(p.obstacles, c, l.radius))
@@ -973,6 +1005,7 @@ impl<'p, 'a> Solver<'p, 'a> {
         let p = self.problem;
         let nz = 2 * self.chain.nv;
         let nseg = curves.len();
+        let nscored = p.scored(curves).len();
         let g = self.rule.nodes.len();
         let (lmin, lmax, _) = self.limits();
         let scale = self.objective_scale();
@@ -1018,40 +1051,43 @@ impl<'p, 'a> Solver<'p, 'a> {
             }
         }
         // Speed epigraphs s_ik ≥ |B'_i(t_k)| and the length upper bound.
-        for i in 0..nseg {
+        for (i, curve) in curves.iter().enumerate() {
             for (k, &t) in self.rule.nodes.iter().enumerate() {
                 let d = self.chain.combo(i, derivative_weights(t));
                 let sv = s_base + i * g + k;
                 let [rx, ry] = point_rows(&d, 1.0);
                 rows.soc(vec![(vec![(sv, -1.0)], 0.0), rx, ry]);
             }
-            let sl = slack();
-            slacks.push(sl);
+            // As with the obstacle rows below, a row the iterate satisfies
+            // needs no slack: the iterate keeps the subproblem feasible.
+            let model_len =
+                self.rule.integrate(|t| curve.derivative(t).norm()) + lin.length_correction[i];
+            let sl = (model_len - lmax > 1e-9).then(&mut slack);
+            slacks.extend(sl);
             let mut coeffs: Vec<(usize, f64)> = (0..g)
                 .map(|k| (s_base + i * g + k, self.rule.weights[k]))
                 .collect();
-            coeffs.push((sl, -1.0));
+            coeffs.extend(sl.map(|sl| (sl, -1.0)));
             rows.leq(coeffs, lmax - lin.length_correction[i]);
             // ℓ ≥ ℓ_min by the tangent of the convex arc length (conservative).
             if !(p.short_last && i + 1 == nseg) {
                 let (l0, gr) = &lin.length_tangent[i];
-                let sl = slack();
-                slacks.push(sl);
+                let sl = (lmin - l0 > 1e-9).then(&mut slack);
+                slacks.extend(sl);
                 let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
                 let mut c: Vec<(usize, f64)> =
                     gr.iter().enumerate().map(|(j, v)| (j, -v)).collect();
-                c.push((sl, -1.0));
+                c.extend(sl.map(|sl| (sl, -1.0)));
                 rows.leq(c, l0 - gz - lmin);
             }
-            if !lin.curvature[i].is_empty() {
-                slacks.push(slack());
-            }
+            let bent = lin.curvature[i].iter().any(|(v, _)| *v > 1e-9);
+            let sl = bent.then(&mut slack);
+            slacks.extend(sl);
             for (v, gr) in &lin.curvature[i] {
-                let sl = *slacks.last().unwrap_or(&0);
                 let gz: f64 = gr.iter().zip(&lin.z_bar).map(|(a, b)| a * b).sum();
                 let mut c: Vec<(usize, f64)> =
                     gr.iter().enumerate().map(|(j, v)| (j, *v)).collect();
-                c.push((sl, -1.0));
+                c.extend(sl.map(|sl| (sl, -1.0)));
                 rows.leq(c, -v + gz);
             }
             if p.limits.instantaneous_speed_limits {
@@ -1097,7 +1133,7 @@ impl<'p, 'a> Solver<'p, 'a> {
         // ℓ_f ≥ |w − P2_m|, w the cost-to-go waypoint (the goal itself
         // without a guide); the guide's rest beyond w is a constant here.
         if let Some(lfv) = lf {
-            let end = &self.chain.points[nseg - 1][2];
+            let end = &self.chain.points[nscored - 1][2];
             let [(rx, bx), (ry, by)] = point_rows(end, -1.0);
             let w = lin.to_go.waypoint;
             rows.soc(vec![
@@ -1140,7 +1176,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             Objective::Energy => p.cost.optimal_energy_per_metre,
         };
         if length_weight > 0.0 {
-            for i in 0..nseg {
+            for i in 0..nscored {
                 for k in 0..g {
                     q.push((
                         s_base + i * g + k,
@@ -1153,7 +1189,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             q.push((lfv, to_go_weight / scale));
         }
         if p.cost.objective == Objective::Energy {
-            for i in 0..nseg {
+            for i in 0..nscored {
                 for (k, &t) in self.rule.nodes.iter().enumerate() {
                     let (u, s, _h, h1, h2) = lin.energy[i][k];
                     let w = self.rule.weights[k] / scale;

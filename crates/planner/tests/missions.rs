@@ -140,6 +140,59 @@ fn guided_windows_score_the_way_round_not_the_straight_line() {
 }
 
 #[test]
+fn viability_tails_are_flyable_continuations_that_the_objective_ignores() {
+    // With a tail, every window's plan goes on by `tail` more segments that
+    // pass the dense verifier against the obstacles in view, joined C1 to the
+    // plan; its objective is that
+    // of the planned segments alone; and missions stay safe.
+    for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        let mut s = Scenario::paper_random(3);
+        s.objective = objective;
+        s.viability_tail = 1;
+        // The straight-line cost-to-go, so the expected objective is plain.
+        s.guidance = Guidance::Paper;
+        let field = s.field();
+        let config = s.config();
+        let req = WindowRequest {
+            state: State {
+                position: Vec2::new(20.0, 15.0),
+                velocity: Some(Vec2::new(9.0, 8.0)),
+                time: 0.0,
+            },
+            goal: Vec2::new(100.0, 100.0),
+            field: &field,
+            config: &config,
+            guide: None,
+            warm_start: None,
+            deadline: None,
+        };
+        let plan = plan_window(&req).expect("a plan");
+        assert_eq!(plan.segments.len(), s.segments_per_window);
+        assert_eq!(plan.tail.len(), 1);
+        // The tail reaches past the field of view, so it can only be clear
+        // of what the window saw.
+        let view = field.in_view(
+            req.state.position,
+            0.0,
+            4.0 * s.limits.segment_time,
+            config.field_of_view(),
+            0.0,
+        );
+        let chain: Vec<_> = plan.segments.iter().chain(&plan.tail).copied().collect();
+        let report = common::verify(&chain, &view.obstacles, &s.limits, false);
+        assert!(report.violations.is_empty(), "{:?}", report.violations);
+        let planned: Vec<_> = plan.segments.iter().map(|x| x.curve).collect();
+        let scored = config.cost().evaluate(&planned, req.goal);
+        assert!(
+            (plan.objective_value - scored).abs() < 1e-6 * scored.abs().max(1.0),
+            "{objective:?}: {} vs {scored}",
+            plan.objective_value
+        );
+        assert_mission_safe(&s);
+    }
+}
+
+#[test]
 fn bad_input_is_a_typed_error_naming_the_field() {
     let mut s = Scenario::paper_random(1);
     s.limits.min_length = 20.0;
