@@ -325,7 +325,8 @@ def markdown(res: dict[str, Any]) -> str:
         f"{cfg['m4_fields']} paper fields. Studies 1–7 use the planner's default guidance "
         f"(`{res['uavplan_defaults'].get('guidance', 'paper')}`; study 8 compares both modes). "
         "Start policy `paper` solves the paper's three starts (and "
-        "more when all fail) and keeps the best; `first_feasible` stops at the first feasible one. "
+        "more when all fail) and keeps the best; `first_feasible` stops at the first feasible one "
+        f"(the planner's default is `{res['uavplan_defaults'].get('start_policy', 'paper')}`). "
         "*Violations* are counted by the independent verifier on every committed path (arrived or not) "
         "and must be 0. *Short last segment* counts arriving missions whose final segment is shorter "
         "than `min_length`: the planner's documented arrival fallback when the goal is closer than "
@@ -649,7 +650,9 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
         "guided / paper of the optimised quantity (length m, flight time s, energy J) over the fields "
         "both modes finish; *p50 ratio* is guided / paper of the median window time, same run. "
         "`shortest_path+hold` also turns on the room-to-hold preference (`room_to_hold`: prefer plans "
-        "that end with a clear holding circle); the other modes run at the default."
+        "that end with a clear holding circle), and `shortest_path+tail` a one-segment viability tail "
+        "(`viability_tail: 1`: each window must also find one more flyable, unscored segment beyond "
+        "its m, so it does not end where no next window can go on); the other modes run at the default."
     )
     a("")
     rows = []

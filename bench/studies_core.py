@@ -180,11 +180,16 @@ def scenario(
         raise ValueError(kind)
     doc["start_policy"] = policy
     doc["segments_per_window"] = m
-    # "<mode>+hold": that guidance with the room-to-hold preference on (study 8).
-    mode, _, hold = guidance.partition("+")
+    # "<mode>+hold" / "<mode>+tail": that guidance with the room-to-hold
+    # preference, or a one-segment viability tail (study 8).
+    mode, _, extra = guidance.partition("+")
     doc["guidance"] = mode
-    if hold:
+    if extra == "hold":
         doc["room_to_hold"] = True
+    elif extra == "tail":
+        doc["viability_tail"] = 1
+    elif extra:
+        raise ValueError(guidance)
     return doc
 
 
@@ -768,7 +773,7 @@ def _ompl_version() -> str:
 
 #: Study 8's modes: paper guidance, shortest-path guidance, and shortest-path guidance with the
 #: room-to-hold preference; each comparison is against "paper".
-GUIDANCE = ("paper", "shortest_path", "shortest_path+hold")
+GUIDANCE = ("paper", "shortest_path", "shortest_path+hold", "shortest_path+tail")
 #: The metric each objective optimises, as the mission reports it.
 OBJECTIVE_METRIC = {"length": "length", "time": "time", "energy": "energy"}
 

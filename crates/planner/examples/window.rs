@@ -1,33 +1,51 @@
-//! Diagnostics for one window of a paper field: every start's iterations.
-use planner::horizon::{plan_window, State, WindowRequest};
+//! Diagnostics for the first window of paper fields, as `POST /plan` sees it
+//! (no remembered map: the guide is built from the request):
+//! `cargo run --release --example window -- [dir/prefix-] [seeds]`.
+use planner::horizon::{guide_for, plan_window, State, WindowRequest};
 use planner::scenario::Scenario;
-use planner::Vec2;
+use std::time::Instant;
 
 fn main() {
-    let s = Scenario::paper_random(1);
-    let m = s.mission();
-    let req = WindowRequest {
-        state: State {
-            position: Vec2::new(0.0, 0.0),
-            velocity: None,
-            time: 0.0,
-        },
-        goal: m.goal,
-        field: &m.field,
-        config: &m.config,
-        guide: None,
-        warm_start: None,
-        deadline: None,
-    };
-    let plan = plan_window(&req).unwrap();
-    println!(
-        "wall {:.2} ms, view {}",
-        plan.wall_time_ms, plan.obstacles_in_view
-    );
-    for st in &plan.starts {
+    let args: Vec<String> = std::env::args().collect();
+    let prefix = args.get(1).cloned();
+    let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
+    for seed in 1..=seeds {
+        let s: Scenario = match &prefix {
+            Some(p) => serde_json::from_str(
+                &std::fs::read_to_string(format!("{p}{seed}.json")).expect("a scenario file"),
+            )
+            .expect("a scenario document"),
+            None => Scenario::paper_random(seed),
+        };
+        let m = s.mission();
+        let t = Instant::now();
+        let guide = guide_for(m.goal, &m.field, 0.0);
+        let guide_ms = t.elapsed().as_secs_f64() * 1e3;
+        let req = WindowRequest {
+            state: State {
+                position: m.start,
+                velocity: None,
+                time: 0.0,
+            },
+            goal: m.goal,
+            field: &m.field,
+            config: &m.config,
+            guide: Some(&guide),
+            warm_start: None,
+            deadline: None,
+        };
+        let plan = plan_window(&req).expect("a plan");
+        let starts: Vec<String> = plan
+            .starts
+            .iter()
+            .map(|st| format!("{:?}:{}/{}", st.kind, st.feasible as u8, st.stats.solves))
+            .collect();
         println!(
-            "{:?} feasible={} obj={:.3} {:?}",
-            st.kind, st.feasible, st.objective, st.stats
+            "seed {seed:>3}: guide {guide_ms:.2} ms, window {:.2} ms (clarabel {:.2} ms), view {}, starts {}",
+            plan.wall_time_ms,
+            plan.stats.solver_ms,
+            plan.obstacles_in_view,
+            starts.join(" ")
         );
     }
 }

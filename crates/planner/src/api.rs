@@ -168,6 +168,10 @@ pub struct WindowResponseDoc {
     pub min_clearance: f64,
     pub stats: WindowStatsDoc,
     pub starts: Vec<StartDoc>,
+    /// The cost-to-go used: the requested `guidance`, or `paper` when the
+    /// guide could not be built within the budget (then `warnings` says so).
+    pub guidance: Guidance,
+    pub warnings: Vec<String>,
 }
 
 impl WindowResponseDoc {
@@ -209,6 +213,8 @@ impl WindowResponseDoc {
                     scp_iterations: s.stats.iterations,
                 })
                 .collect(),
+            guidance: plan.guidance,
+            warnings: plan.warnings.clone(),
         }
     }
 }

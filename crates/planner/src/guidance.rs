@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::f64::consts::{PI, TAU};
+use std::time::Instant;
 
 /// How a window scores the way from its last point to the goal.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -260,6 +261,13 @@ pub struct GuideMap {
 
 impl GuideMap {
     pub fn new(goal: Vec2, circles: Vec<Circle>) -> GuideMap {
+        Self::build(goal, circles, None).expect("no deadline to miss")
+    }
+
+    /// As `new`, but gives up (`None`) once `deadline` passes: the build is
+    /// quadratic in the circles (about 0.4 s for 1,000 and 9 s for 5,000 on
+    /// the benchmark machine), so a request's time budget must bound it.
+    pub fn build(goal: Vec2, circles: Vec<Circle>, deadline: Option<Instant>) -> Option<GuideMap> {
         let circles: Vec<Circle> = circles.into_iter().filter(|c| c.radius > 0.0).collect();
         let grid = Grid::new(&circles);
         let blocks = (0..circles.len())
@@ -274,10 +282,10 @@ impl GuideMap {
             blocks,
         };
         map.goal_covered = map.covering(goal).is_some();
-        if !map.goal_covered {
-            map.solve();
+        if !map.goal_covered && !map.solve(deadline) {
+            return None;
         }
-        map
+        Some(map)
     }
 
     pub fn goal(&self) -> Vec2 {
@@ -327,7 +335,8 @@ impl GuideMap {
         true
     }
 
-    fn solve(&mut self) {
+    /// Builds the tangent graph and the distances; false if `deadline` passed.
+    fn solve(&mut self, deadline: Option<Instant>) -> bool {
         // Node 0 is the goal; the others are tangent points (circle, angle).
         let mut nodes: Vec<(usize, f64)> = vec![(usize::MAX, 0.0)];
         let mut edges: Vec<(usize, usize, f64)> = Vec::new();
@@ -348,6 +357,9 @@ impl GuideMap {
             }
         }
         for i in 0..circles.len() {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                return false;
+            }
             let ci = circles[i];
             for (j, cj) in circles.iter().enumerate().skip(i + 1) {
                 let v = cj.center - ci.center;
@@ -423,6 +435,7 @@ impl GuideMap {
                     .map(|&(a, k)| (a, dist[k])),
             );
         }
+        true
     }
 
     /// Distance to go from tangent point `a` on circle `c`, leaving along the

@@ -240,6 +240,11 @@ pub struct WindowPlan {
     pub obstacles_in_view: usize,
     /// The time budget ran out before every start was tried.
     pub deadline_reached: bool,
+    /// The cost-to-go this window used: the requested guidance, or `Paper`
+    /// when the guide could not be built in time (see `warnings`).
+    pub guidance: Guidance,
+    /// Anything the planner did other than asked, and why.
+    pub warnings: Vec<String>,
     pub wall_time_ms: f64,
 }
 
@@ -453,7 +458,17 @@ struct Best {
 
 /// The guide around every static obstacle of `field` (grown by `margin`).
 pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
-    GuideMap::new(
+    build_guide(goal, field, margin, None).expect("no deadline to miss")
+}
+
+/// As `guide_for`, or `None` once `deadline` passes.
+pub fn build_guide(
+    goal: Vec2,
+    field: &ObstacleField,
+    margin: f64,
+    deadline: Option<Instant>,
+) -> Option<GuideMap> {
+    GuideMap::build(
         goal,
         field
             .obstacles
@@ -464,6 +479,7 @@ pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
                 radius: o.radius + margin,
             })
             .collect(),
+        deadline,
     )
 }
 
@@ -502,12 +518,25 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     let cost = config.cost();
     let start_tangent = req.state.velocity.map(|v| v * (0.5 * dt));
     let own_guide;
+    let mut warnings = Vec::new();
     let guide = match (config.guidance, req.guide) {
         (Guidance::Paper, _) => None,
         (Guidance::ShortestPath, Some(g)) => Some(g),
         (Guidance::ShortestPath, None) => {
-            own_guide = guide_for(req.goal, req.field, config.safety_margin);
-            Some(&own_guide)
+            // At most half of what is left of the budget, so that a map too
+            // large to route in time still leaves time for the window.
+            let half = req.deadline.map(|d| {
+                let now = Instant::now();
+                now + d.saturating_duration_since(now) / 2
+            });
+            own_guide = build_guide(req.goal, req.field, config.safety_margin, half);
+            if own_guide.is_none() {
+                warnings.push(format!(
+                    "guidance: the shortest-path guide over {} static obstacles could not be built within half the time budget; this window scores the way to the goal by the straight line (guidance \"paper\")",
+                    req.field.obstacles.iter().filter(|o| o.is_static()).count()
+                ));
+            }
+            own_guide.as_ref()
         }
     };
     let base = WindowProblem {
@@ -710,6 +739,12 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         min_clearance: best.min_clearance,
         obstacles_in_view: view.len(),
         deadline_reached,
+        guidance: if guide.is_some() {
+            Guidance::ShortestPath
+        } else {
+            Guidance::Paper
+        },
+        warnings,
         wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
     })
 }

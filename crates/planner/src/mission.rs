@@ -206,15 +206,18 @@ struct MapMemory<'m> {
     /// constraints on the path.
     excluded: Vec<Circle>,
     guide: Option<GuideMap>,
+    /// The mission's deadline, which also bounds rebuilding the guide.
+    deadline: Option<Instant>,
 }
 
 impl<'m> MapMemory<'m> {
-    fn new(mission: &'m Mission) -> Self {
+    fn new(mission: &'m Mission, deadline: Option<Instant>) -> Self {
         MapMemory {
             mission,
             seen: vec![false; mission.field.len()],
             excluded: Vec::new(),
             guide: None,
+            deadline,
         }
     }
 
@@ -266,7 +269,11 @@ impl<'m> MapMemory<'m> {
             })
             .chain(self.excluded.iter().copied())
             .collect();
-        self.guide = Some(GuideMap::new(self.mission.goal, remembered));
+        // Out of time, the old guide stays: the mission loop stops at its
+        // next deadline check anyway.
+        if let Some(guide) = GuideMap::build(self.mission.goal, remembered, self.deadline) {
+            self.guide = Some(guide);
+        }
     }
 
     /// Takes in what is in view from `state`; true when the map grew (the
@@ -327,7 +334,7 @@ pub fn plan_mission(
     let mut reroutes = 0;
     let mut status = MissionStatus::StepBudgetExhausted;
     let mut reason = None;
-    let mut memory = MapMemory::new(mission);
+    let mut memory = MapMemory::new(mission, deadline);
     for index in 0..mission.step_budget() {
         if deadline.is_some_and(|d| Instant::now() >= d) {
             status = MissionStatus::Deadline;
@@ -622,7 +629,7 @@ mod tests {
         let mut s = Scenario::wall_with_gap(8.0);
         s.guidance = Guidance::ShortestPath;
         let mission = s.mission();
-        let mut memory = MapMemory::new(&mission);
+        let mut memory = MapMemory::new(&mission, None);
         let x = Vec2::new(35.0, 35.0);
         memory.observe(&State {
             position: x,

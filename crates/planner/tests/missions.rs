@@ -193,6 +193,61 @@ fn viability_tails_are_flyable_continuations_that_the_objective_ignores() {
 }
 
 #[test]
+fn a_map_too_large_to_route_within_the_budget_falls_back_to_the_straight_line_and_says_so() {
+    // 5,000 static circles (the service's cap) far from the flight: building
+    // their tangent graph takes seconds, far beyond a 300 ms budget. The
+    // window must still answer within about its budget, with the straight
+    // line as cost-to-go and a warning that names the reason.
+    let far: Vec<Obstacle> = (0..5000)
+        .map(|i| {
+            let (a, b) = (
+                (i as f64 * 0.618_034).fract(),
+                (i as f64 * 0.754_878).fract(),
+            );
+            Obstacle::fixed(Vec2::new(300.0 + 900.0 * a, 300.0 + 900.0 * b), 3.0)
+        })
+        .collect();
+    let field = ObstacleField::new(&far, &[]);
+    let config = PlannerConfig::default();
+    assert_eq!(config.guidance, Guidance::ShortestPath);
+    let began = std::time::Instant::now();
+    let req = WindowRequest {
+        state: State {
+            position: Vec2::new(0.0, 0.0),
+            velocity: Some(Vec2::new(9.0, 9.0)),
+            time: 0.0,
+        },
+        goal: Vec2::new(100.0, 100.0),
+        field: &field,
+        config: &config,
+        guide: None,
+        warm_start: None,
+        deadline: Some(began + std::time::Duration::from_millis(300)),
+    };
+    let plan = plan_window(&req).expect("an open field has a plan");
+    let took = began.elapsed().as_secs_f64();
+    assert!(took < 2.0, "answered after {took:.2} s");
+    assert_eq!(plan.guidance, Guidance::Paper);
+    assert!(
+        plan.warnings.iter().any(|w| w.starts_with("guidance:")),
+        "{:?}",
+        plan.warnings
+    );
+    let report = common::verify(&plan.segments, &field.obstacles, &config.limits, false);
+    assert!(report.violations.is_empty(), "{:?}", report.violations);
+    // Without a budget the guide is built and used, and nothing is reported.
+    let small = ObstacleField::new(&far[..50], &[]);
+    let plan = plan_window(&WindowRequest {
+        field: &small,
+        deadline: None,
+        ..req
+    })
+    .expect("a plan");
+    assert_eq!(plan.guidance, Guidance::ShortestPath);
+    assert!(plan.warnings.is_empty());
+}
+
+#[test]
 fn bad_input_is_a_typed_error_naming_the_field() {
     let mut s = Scenario::paper_random(1);
     s.limits.min_length = 20.0;
