@@ -217,6 +217,7 @@ def test_infeasible_window_is_200_with_reason(client: TestClient) -> None:
     assert r.status_code == 200, r.text
     doc = r.json()
     assert doc["status"] == "infeasible" and doc["segments"] == [] and doc["commit"] == 0
+    assert doc["tail"] == []
     assert "obstacles" in doc["reason"]
 
 
@@ -415,7 +416,13 @@ PLAN_CASES = [
     ("aircraft", {"weight": -1.0}, "aircraft.weight"),
     ("safety_margin", -0.1, "safety_margin"),
     ("warm_start", [{"control_points": [[0, 0], [1, 1]]}], "warm_start.0.control_points"),
-    ("warm_start", [{"control_points": [[0, 0], [1, 1], [2, 2]]}] * 9, "warm_start"),
+    # segments[1:] and a tail fit (at most max_segments - 1 + max_viability_tail); one more is too many
+    (
+        "warm_start",
+        [{"control_points": [[0, 0], [1, 1], [2, 2]]}]
+        * (uavplan.defaults()["max_segments_per_window"] + uavplan.defaults()["max_viability_tail"] + 1),
+        "warm_start",
+    ),
     ("time_budget_ms", 0, "time_budget_ms"),
     ("time_budget_ms", -5, "time_budget_ms"),
     ("samples_hz", 0, "samples_hz"),
@@ -772,7 +779,11 @@ def test_mission_with_shortest_path_guidance_leaves_a_u_trap(client: TestClient)
     report = verify_mission(doc, trap)
     assert report.ok, report.violations
     assert type(doc["reroutes"]) is int and doc["reroutes"] >= 0
-    assert all(isinstance(w["room_to_hold"], bool) for w in doc["windows"])
+    # a window with a fresh plan says whether it holds; one that flew the previous plan has none to judge
+    assert doc["windows"] and any(w["outcome"] == "planned" for w in doc["windows"])
+    for w in doc["windows"]:
+        assert w["outcome"] in ("planned", "flew_previous_plan"), w
+        assert isinstance(w["room_to_hold"], bool) == (w["outcome"] == "planned"), w
 
 
 @pytest.mark.parametrize(
@@ -795,6 +806,112 @@ def test_room_to_hold_is_a_strict_boolean_and_reaches_the_planner(client: TestCl
         resp = client.post("/plan", json={**window_request(), "room_to_hold": prefer})
         assert resp.status_code == 200, resp.text
         assert isinstance(resp.json()["room_to_hold"], bool)
+
+
+# --- viability tail ---------------------------------------------------------------
+
+MAX_TAIL = uavplan.defaults()["max_viability_tail"]
+
+
+def _in_view(req: dict[str, Any]) -> list[dict[str, Any]]:
+    """The static obstacles of ``req`` within the default field of view of its start."""
+    d = uavplan.defaults()
+    fov = d["segments_per_window"] * d["limits"]["max_length"]
+    p = np.asarray(req["state"]["position"], dtype=float)
+    return [
+        o for o in req["static_obstacles"] if np.linalg.norm(np.asarray(o["center"]) - p) - o["radius"] <= fov
+    ]
+
+
+def test_plan_with_a_viability_tail_returns_it_apart_from_the_segments(client: TestClient) -> None:
+    from uavplan.service.schemas import PlanResponse
+
+    req = window_request(viability_tail=1, samples_hz=10)
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert not doc["reached_goal"]
+    assert len(doc["segments"]) == uavplan.defaults()["segments_per_window"]
+    assert len(doc["tail"]) == 1
+    parsed = PlanResponse.model_validate(doc)  # the documented response schema
+    assert len(parsed.tail) == 1 and len(parsed.tail[0].control_points) == 3
+    assert set(doc["tail"][0]) >= {"control_points", "start_time", "end_time", "length", "speed"}
+    assert doc["tail"][0]["start_time"] == pytest.approx(doc["segments"][-1]["end_time"])
+    # the plan alone is verified against everything sent; plan + tail against what is in view
+    assert verify_window(doc, req).ok
+    whole = {"segments": doc["segments"] + doc["tail"]}
+    report = verify_window(whole, {**req, "static_obstacles": _in_view(req)})
+    assert report.ok, report.violations  # includes C0/C1 between the last segment and the tail
+    # the samples are of the plan only: the tail is never flown
+    horizon = doc["segments"][-1]["end_time"] - doc["segments"][0]["start_time"]
+    assert len(doc["samples"]) == round(10 * horizon) + 1
+    assert doc["samples"][-1]["position"] == pytest.approx(doc["segments"][-1]["control_points"][2])
+    # the default has no tail
+    default = client.post("/plan", json=window_request()).json()
+    assert len(default["tail"]) == uavplan.defaults()["viability_tail"]
+
+
+def test_longest_window_and_tail_warm_start_the_next_window(client: TestClient) -> None:
+    d = uavplan.defaults()
+    m, n = d["max_segments_per_window"], MAX_TAIL
+    req = {"state": {"position": [0.0, 0.0], "velocity": [12.0, 0.0]}, "goal": [1000.0, 0.0]}
+    first = client.post("/plan", json={**req, "segments": m, "viability_tail": n}).json()
+    assert len(first["segments"]) == m and len(first["tail"]) == n
+    # as the response documents: segments[1:], then the tail (more than a window's segments)
+    warm = first["segments"][1:] + first["tail"]
+    p = first["segments"][0]["control_points"]
+    state = {"position": p[2], "velocity": [2 * (p[2][0] - p[1][0]), 2 * (p[2][1] - p[1][1])], "time": 1.0}
+    nxt = {**req, "state": state, "segments": m, "viability_tail": n, "warm_start": warm}
+    r = client.post("/plan", json=nxt)
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    assert len(doc["segments"]) == m and len(doc["tail"]) == n
+    report = verify_window({"segments": doc["segments"] + doc["tail"]}, nxt, check_start_time=False)
+    assert report.ok, report.violations
+
+
+def test_viability_tail_is_a_bounded_strict_integer(client: TestClient) -> None:
+    for bad in (-1, MAX_TAIL + 1, True, "1", 1.5, None):
+        plan = {**window_request(), "viability_tail": bad}
+        assert_error(client.post("/plan", json=plan), 422, "viability_tail")
+        mission = {**scenarios.figure9("paper"), "viability_tail": bad}
+        assert_error(client.post("/missions", json=mission), 422, "viability_tail")
+
+
+def test_mission_with_a_viability_tail_is_planned_with_it_and_verified(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen: list[dict[str, Any]] = []
+    real = uavplan.plan_mission
+
+    def spy(doc: dict[str, Any], **kw: Any) -> uavplan.MissionResult:
+        seen.append(doc)
+        return real(doc, **kw)
+
+    monkeypatch.setattr(uavplan, "plan_mission", spy)
+    scenario = scenarios.figure10("paper")
+    r = client.post("/missions", json={**scenario, "viability_tail": 1})
+    assert r.status_code == 200, r.text
+    assert [d["viability_tail"] for d in seen] == [1]  # it reached the planner's document
+    doc = r.json()
+    assert doc["status"] == "reached_goal" and doc["reached_goal"]
+    assert doc["windows"] and doc["metrics"]["segments"] == len(doc["segments"])
+    report = verify_mission(doc, scenario)
+    assert report.ok, report.violations
+
+
+def test_openapi_lists_viability_tail(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    components = spec["components"]["schemas"]
+    for path in ("/plan", "/missions"):
+        ref = spec["paths"][path]["post"]["requestBody"]["content"]["application/json"]["schema"]["$ref"]
+        prop = components[ref.rsplit("/", 1)[-1]]["properties"]["viability_tail"]
+        assert prop["type"] == "integer", (path, prop)
+        assert prop["minimum"] == 0 and prop["maximum"] == MAX_TAIL, (path, prop)
+        assert prop["default"] == uavplan.defaults()["viability_tail"], (path, prop)
+    tail = components["PlanResponse"]["properties"]["tail"]
+    assert tail["items"] == components["PlanResponse"]["properties"]["segments"]["items"]
+    assert tail["description"]
 
 
 def test_openapi_lists_guidance_on_plan_and_scenario(client: TestClient) -> None:

@@ -13,6 +13,7 @@ pytest.importorskip("scipy")
 
 from bench import ompl_baseline  # noqa: E402
 from bench.__main__ import main  # noqa: E402
+from bench.studies_core import GUIDANCE  # noqa: E402
 
 
 def test_quick_writes_report_and_json(tmp_path, capsys):
@@ -62,7 +63,9 @@ def test_quick_writes_report_and_json(tmp_path, capsys):
 
     # Study 8: every guided mode is compared with paper guidance on the same missions, all verified.
     s8 = res["studies"]["guidance"]
-    assert {c["guided"] for c in s8["comparisons"]} == {"shortest_path", "shortest_path+hold"}
+    guided = set(GUIDANCE) - {"paper"}
+    assert {"shortest_path", "shortest_path+hold", "shortest_path+tail"} <= guided
+    assert {c["guided"] for c in s8["comparisons"]} == guided
     assert sum(r["violations"] for r in s8["rows"]) == 0
     for c in s8["comparisons"]:
         key = (c["set"], c["objective"], c["policy"])
@@ -70,7 +73,10 @@ def test_quick_writes_report_and_json(tmp_path, capsys):
         assert by["paper"]["arrived"] == c["arrived_paper"]
         assert by[c["guided"]]["arrived"] == c["arrived_guided"]
         assert c["both_arrived"] <= min(c["arrived_paper"], c["arrived_guided"])
-    assert sum(1 for line in res["headline"] if line.startswith("Guidance `")) == 4
+    # one headline per guided mode and start policy
+    pairs = {(c["guided"], c["policy"]) for c in s8["comparisons"]}
+    assert len(pairs) == len(guided) * len({c["policy"] for c in s8["comparisons"]})
+    assert sum(1 for line in res["headline"] if line.startswith("Guidance `")) == len(pairs)
     assert "| --- |" not in md and "|---|" in md  # tables rendered
     assert "img/latency.png" in md and "img/figure7.png" in md
 

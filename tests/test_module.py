@@ -335,3 +335,91 @@ def test_room_to_hold_must_be_a_boolean():
     with pytest.raises(uavplan.InvalidInputError) as e:
         window(room_to_hold="yes")
     assert e.value.field == "room_to_hold"
+
+
+# --- viability tail ---------------------------------------------------------------
+
+MAX_TAIL = uavplan.defaults()["max_viability_tail"]
+
+
+def _mid_mission_windows(doc: dict, count: int = 4) -> list[dict]:
+    """States at the ends of committed segments 2.. of the scenario's mission (paper defaults)."""
+    cp = uavplan.plan_mission(doc).control_points
+    states = []
+    for k in range(2, min(2 + count, len(cp) - 3)):
+        p1, p2 = cp[k][1], cp[k][2]
+        states.append({"position": p2.tolist(), "velocity": (2 * (p2 - p1)).tolist(), "time": float(k + 1)})
+    assert states, "the mission is too short to give a mid-mission window"
+    return states
+
+
+def _in_view(statics: list[dict], position, fov: float) -> list[dict]:
+    return [o for o in statics if np.linalg.norm(np.asarray(o["center"]) - position) - o["radius"] <= fov]
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+@pytest.mark.parametrize("n", range(1, MAX_TAIL + 1))
+def test_viability_tail_continues_the_plan_and_is_flyable_in_view(seed, n):
+    doc = scenarios.paper_random(seed)
+    statics = doc["static_obstacles"]
+    d = uavplan.defaults()
+    fov = d["segments_per_window"] * d["limits"]["max_length"]
+    for state in _mid_mission_windows(doc):
+        r = uavplan.plan_window(state, doc["goal"], statics, viability_tail=n)
+        assert not r.reached_goal  # far from the goal: the tail is not dropped for arrival
+        tail = r.to_dict()["tail"]
+        assert len(tail) == n
+        assert len(r.segments) == d["segments_per_window"]  # the tail is not among the segments
+        last = r.control_points[-1]
+        tail_cp = np.asarray([s["control_points"] for s in tail], dtype=float)
+        # C0 and C1 with the last planned segment (equal durations: equal parametric tangents)
+        np.testing.assert_array_equal(tail_cp[0, 0], last[2])
+        np.testing.assert_allclose(tail_cp[0, 1] - tail_cp[0, 0], last[2] - last[1], atol=1e-9)
+        assert tail[0]["start_time"] == pytest.approx(r.segments[-1]["end_time"])
+        # The plan and its tail together, densely and exactly, against every obstacle in view.
+        report = verify_path(
+            np.concatenate([r.control_points, tail_cp]),
+            np.concatenate([r.start_times, [s["start_time"] for s in tail]]),
+            static_obstacles=_in_view(statics, state["position"], fov),
+            start=state["position"],
+            start_velocity=state["velocity"],
+            check_goal=False,
+            check_start_time=False,
+        )
+        assert report.ok, report.violations
+        assert report.n_segments == d["segments_per_window"] + n
+
+
+def test_without_a_viability_tail_there_is_none():
+    doc = scenarios.paper_random(1)
+    state = _mid_mission_windows(doc, count=1)[0]
+    default = uavplan.plan_window(state, doc["goal"], doc["static_obstacles"]).to_dict()
+    assert not default["reached_goal"]
+    assert len(default["tail"]) == uavplan.defaults()["viability_tail"]
+    off = uavplan.plan_window(state, doc["goal"], doc["static_obstacles"], viability_tail=0)
+    assert off.to_dict()["tail"] == []
+    # sampling covers the planned segments only, never the tail
+    on = uavplan.plan_window(state, doc["goal"], doc["static_obstacles"], viability_tail=1)
+    rows = on.sample(10.0)
+    assert math.isclose(rows[-1, 0], on.segments[-1]["end_time"])
+    np.testing.assert_allclose(rows[-1, 1:3], on.control_points[-1, 2], atol=1e-9)
+
+
+def test_a_plan_that_arrives_has_no_tail():
+    # From 20 m out the window ends at the goal: nothing follows it.
+    r = uavplan.plan_window(
+        {"position": [80.0, 80.0], "velocity": [9.0, 9.0]}, [100.0, 100.0], viability_tail=2
+    )
+    assert r.reached_goal and r.to_dict()["tail"] == []
+
+
+@pytest.mark.parametrize("bad", [-1, MAX_TAIL + 1, True, 1.0, "1"])
+def test_viability_tail_out_of_range_names_the_field(bad):
+    with pytest.raises(ValueError) as e:
+        window(viability_tail=bad)
+    assert isinstance(e.value, uavplan.InvalidInputError)
+    assert e.value.field == "viability_tail" and e.value.reason
+    for plan in (uavplan.plan_mission, uavplan.plan_full_knowledge):
+        with pytest.raises(uavplan.InvalidInputError) as e:
+            plan({**scenarios.figure9("code"), "viability_tail": bad})
+        assert e.value.field == "viability_tail"

@@ -289,6 +289,7 @@ def plan_window(
     start_policy: str | None = None,
     guidance: str | None = None,
     room_to_hold: bool | None = None,
+    viability_tail: int | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
     time_budget_ms: float | None = None,
 ) -> WindowResult:
@@ -303,8 +304,12 @@ def plan_window(
     or ``"shortest_path"`` (around every static obstacle given, which then
     acts as the remembered map; only those in the field of view constrain
     the window). ``room_to_hold``: prefer plans that end with a clear holding
-    circle (arrives more often in clutter, costs time). ``None`` takes the
-    planner's default.
+    circle (arrives more often in clutter, costs time). ``viability_tail``:
+    how many unscored segments (0 to ``defaults()["max_viability_tail"]``)
+    the window must also find flyable after the planned ones, against the
+    obstacles in view, so that it does not end where no next window can go
+    on; they come back in ``to_dict()["tail"]`` (empty when it is 0 or the
+    plan arrives) and are never flown. ``None`` takes the planner's default.
     """
     doc: dict[str, Any] = {
         "state": _plain(state),
@@ -328,6 +333,8 @@ def plan_window(
         doc["guidance"] = guidance
     if room_to_hold is not None:
         doc["room_to_hold"] = room_to_hold
+    if viability_tail is not None:
+        doc["viability_tail"] = viability_tail
     if warm_start is not None:
         ws = _plain(warm_start)
         doc["warm_start"] = [s if isinstance(s, dict) else {"control_points": s} for s in ws]

@@ -15,8 +15,9 @@ Answers
   "reached_goal", "no_feasible_plan", "stuck", "step_budget_exhausted" or
   "deadline" (partial mission, ``reason`` says why).
 * Both take an optional ``samples_hz`` and then add ``samples`` (t, position,
-  velocity, heading) of the returned segments: the window's plan, or the
-  mission's whole committed path. More than ``schemas.MAX_SAMPLES`` (100 000) is a 422
+  velocity, heading) of the returned segments: the window's plan (never its
+  ``tail``, which is not flown), or the mission's whole committed path. More
+  than ``schemas.MAX_SAMPLES`` (100 000) is a 422
   naming ``samples_hz`` (for a mission, before planning when even the straight
   line from start to goal would give too many, otherwise once its length is known).
 * Every error is ``{"detail": [{"field": ..., "reason": ...}, ...]}``: 401 (API
@@ -356,6 +357,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     "status": "infeasible",
                     "reason": e.reason,
                     "segments": [],
+                    "tail": [],
                     "commit": 0,
                     "reached_goal": False,
                     "objective_value": None,

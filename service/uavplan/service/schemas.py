@@ -35,6 +35,7 @@ HARD_MAX_OBSTACLES = 100_000
 #: Most samples a ``samples_hz`` request may produce.
 MAX_SAMPLES = 100_000
 MAX_SEGMENTS: int = int(DEFAULTS["max_segments_per_window"])
+MAX_VIABILITY_TAIL: int = int(DEFAULTS["max_viability_tail"])
 
 Objective = Literal["length", "time", "energy"]
 StartPolicy = Literal["paper", "first_feasible"]
@@ -166,7 +167,18 @@ class PlanRequest(Strict):
         default=DEFAULTS["room_to_hold"],
         description="prefer plans that end with a clear holding circle (arrives more often, costs time)",
     )
-    warm_start: list[WarmSegment] | None = Field(default=None, max_length=MAX_SEGMENTS)
+    viability_tail: Count = Field(
+        default=DEFAULTS["viability_tail"],
+        ge=0,
+        le=MAX_VIABILITY_TAIL,
+        description="unscored segments each window must also find flyable after the planned ones "
+        "(against the obstacles in view), so that it does not end where no next window can go on",
+    )
+    warm_start: list[WarmSegment] | None = Field(
+        default=None,
+        max_length=MAX_SEGMENTS + MAX_VIABILITY_TAIL,
+        description="the previous window's segments[1:], then its tail",
+    )
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
     )
@@ -202,6 +214,7 @@ class PlanRequest(Strict):
             "start_policy": d["start_policy"],
             "guidance": d["guidance"],
             "room_to_hold": d["room_to_hold"],
+            "viability_tail": d["viability_tail"],
             "warm_start": d.get("warm_start"),
         }
 
@@ -224,6 +237,7 @@ class Scenario(Strict):
     start_policy: StartPolicy = DEFAULTS["start_policy"]
     guidance: GuidanceMode = DEFAULTS["guidance"]
     room_to_hold: StrictBool = DEFAULTS["room_to_hold"]
+    viability_tail: Count = Field(default=DEFAULTS["viability_tail"], ge=0, le=MAX_VIABILITY_TAIL)
     max_steps: Count | None = Field(default=None, ge=1, le=100_000)
 
     @field_validator("start_velocity")
@@ -310,6 +324,14 @@ class PlanResponse(Open):
 
     status: Literal["ok", "deadline", "infeasible"]
     segments: list[SegmentOut]
+    tail: list[SegmentOut] = Field(
+        default_factory=list,
+        description=(
+            "the viability tail: segments found flyable after the plan (viability_tail of them), "
+            "not scored and not flown, and not in samples; empty when viability_tail is 0 or the plan "
+            "arrives. Send them back after segments[1:] as the next warm start"
+        ),
+    )
     commit: int
     reached_goal: bool
     room_to_hold: bool | None = Field(
