@@ -29,7 +29,7 @@ from uavplan.service.settings import Settings
 
 from bench.load import stop_server
 from bench.tangent_graph import shortest_path
-from bench.verifier import arc_length, bezier_eval, verify_mission
+from bench.verifier import arc_length, bezier_eval, verify_mission, verify_path
 
 PAPER = scenarios.paper_random(1)
 RING = [
@@ -580,6 +580,40 @@ def test_server_caps_the_requested_budget() -> None:
     req.pop("time_budget_ms")
     with TestClient(create_app(Settings(default_time_budget_ms=2))) as c:
         assert_error(c.post("/plan", json=req), 503, "time_budget_ms")
+
+
+def test_a_map_too_large_to_route_in_the_budget_plans_by_the_straight_line_and_says_so(
+    client: TestClient,
+) -> None:
+    # 4,000 circles far from the flight: their tangent graph takes seconds to build, the budget is
+    # 300 ms. The answer is a verified plan scored by the straight line, with a warning naming why.
+    far = [
+        {"center": [300 + 900 * ((i * 0.618034) % 1), 300 + 900 * ((i * 0.754878) % 1)], "radius": 3.0}
+        for i in range(4000)
+    ]
+    req = {
+        "state": {"position": [0, 0], "velocity": [9, 9]},
+        "goal": [100, 100],
+        "static_obstacles": far,
+        "time_budget_ms": 300,
+    }
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["status"] in ("ok", "deadline")
+    assert body["guidance"] == "paper"
+    assert any(w.startswith("guidance:") and "4000 static obstacles" in w for w in body["warnings"])
+    report = verify_path(
+        [s["control_points"] for s in body["segments"]],
+        static_obstacles=far,
+        start=[0, 0],
+        goal=None,
+        check_goal=False,
+    )
+    assert report.ok, report.violations
+    # A small map is routed as asked, with nothing to report.
+    small = client.post("/plan", json={**req, "static_obstacles": far[:40]}).json()
+    assert small["guidance"] == "shortest_path" and small["warnings"] == []
 
 
 def test_mission_deadline_returns_the_partial_mission(client: TestClient) -> None:

@@ -28,6 +28,9 @@ fn main() {
         .get(2)
         .and_then(|s| Objective::parse(s))
         .unwrap_or_default();
+    if let Some(t) = std::env::var("BAR_TAIL").ok().and_then(|v| v.parse().ok()) {
+        s.viability_tail = t;
+    }
     let r = plan_mission(&s.mission(), None).expect("valid scenario");
     for (w, seg) in r.windows.iter().zip(&r.segments) {
         println!(

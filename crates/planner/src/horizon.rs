@@ -54,7 +54,7 @@ impl Default for PlannerConfig {
             start_policy: StartPolicy::FirstFeasible,
             guidance: Guidance::ShortestPath,
             room_to_hold: false,
-            viability_tail: 0,
+            viability_tail: 1,
             scp: ScpSettings::default(),
         }
     }
@@ -584,7 +584,7 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             let feasible = outcome.verdict.is_feasible();
             let holds = feasible
                 && (problem.terminal
-                    || ends_with_room_to_hold(&outcome.curves, problem.obstacles, loiter));
+                    || ends_with_room_to_hold(problem.scored(&outcome.curves), problem.obstacles, loiter));
             // Without the preference every feasible plan ranks as if it held.
             let safe = holds || (feasible && !prefer_hold);
             // Compare across arrival choices on the exact objective; the time
@@ -664,39 +664,64 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     }
     let unsettled = |b: &Option<Best>| b.as_ref().is_none_or(|b| !b.safe);
     if unsettled(&best) && !deadline_reached {
-        let starts = guesses(&base, config, req.warm_start);
-        solve(
-            &base,
-            starts,
-            lazy,
-            config.room_to_hold,
-            &mut best,
-            &mut reports,
-            &mut stats,
-            &mut deadline_reached,
-        );
-        // The fan is a rescue for feasibility only: sought for room to hold
-        // as well, its wide guesses buy safe ends with long detours.
-        if best.is_none() && !deadline_reached {
-            // Many extra starts, each given fewer iterations: a rescue that
-            // needs more is rarely found by a fan guess anyway.
-            let fan = WindowProblem {
-                settings: ScpSettings {
-                    max_iterations: base.settings.max_iterations.min(12),
-                    ..base.settings
-                },
+        // With a tail, a plan that can go on is sought first. If there is
+        // none and the caller has a previous plan to fly on along (the warm
+        // start), the window fails so that it keeps to that plan, which could
+        // go on: on the benchmark, taking a plan without the tail there
+        // instead led into more dead ends (6 more failed missions of 300).
+        // Without one, a plan without the tail beats none, and says so.
+        let can_fly_on = req.warm_start.is_some_and(|w| !w.is_empty());
+        let mut tails = vec![base.tail];
+        if base.tail > 0 && !can_fly_on {
+            tails.push(0);
+        }
+        for tail in tails {
+            if best.is_some() || deadline_reached {
+                break;
+            }
+            let problem = WindowProblem {
+                tail,
                 ..base.clone()
             };
             solve(
-                &fan,
-                fan_guesses(&fan, config),
-                true,
+                &problem,
+                guesses(&problem, config, req.warm_start),
+                lazy,
                 config.room_to_hold,
                 &mut best,
                 &mut reports,
                 &mut stats,
                 &mut deadline_reached,
             );
+            // The fan is a rescue for feasibility only: sought for room to
+            // hold as well, its wide guesses buy safe ends with long detours.
+            if best.is_none() && !deadline_reached {
+                // Many extra starts, each given fewer iterations: a rescue
+                // that needs more is rarely found by a fan guess anyway.
+                let fan = WindowProblem {
+                    settings: ScpSettings {
+                        max_iterations: base.settings.max_iterations.min(12),
+                        ..base.settings
+                    },
+                    ..problem
+                };
+                solve(
+                    &fan,
+                    fan_guesses(&fan, config),
+                    true,
+                    config.room_to_hold,
+                    &mut best,
+                    &mut reports,
+                    &mut stats,
+                    &mut deadline_reached,
+                );
+            }
+            if tail < base.tail && best.is_some() {
+                warnings.push(format!(
+                    "viability_tail: no plan that can go on for {} more segment(s) was found; this one may lead where no later window can",
+                    base.tail
+                ));
+            }
         }
     }
     let Some(best) = best else {

@@ -355,7 +355,35 @@ pub fn plan_mission(
             warm_start: previous.as_ref().map(|p| &p[1..]),
             deadline,
         };
-        let (segment, arrived) = match plan_window(&req) {
+        // Fly on along the last safe plan while it lasts and stays clear of
+        // everything in view now.
+        let fallback = previous.as_ref().filter(|p| p.len() >= 2).and_then(|p| {
+            let view = mission.field.in_view(
+                state.position,
+                state.time,
+                dt,
+                config.field_of_view(),
+                config.safety_margin,
+            );
+            let verdict = check_chain(
+                &[p[1].curve],
+                state.time,
+                &config.limits,
+                &view.obstacles,
+                false,
+                &Tolerance::default(),
+            );
+            verdict.is_feasible().then(|| p[1..].to_vec())
+        });
+        let mut planned = plan_window(&req);
+        if planned.is_err() && fallback.is_none() && config.viability_tail > 0 {
+            // Nothing left to fly on: a plan without the tail beats none.
+            planned = plan_window(&WindowRequest {
+                warm_start: None,
+                ..req
+            });
+        }
+        let (segment, arrived) = match planned {
             Ok(plan) => {
                 let seg = plan.segments[0];
                 let arrived = plan.reaches_goal && plan.segments.len() == 1;
@@ -374,26 +402,6 @@ pub fn plan_mission(
                 return Err(PlanError::InvalidInput { field, reason });
             }
             Err(err) => {
-                // Fly on along the last safe plan while it lasts and stays
-                // clear of everything in view now.
-                let fallback = previous.as_ref().filter(|p| p.len() >= 2).and_then(|p| {
-                    let view = mission.field.in_view(
-                        state.position,
-                        state.time,
-                        dt,
-                        config.field_of_view(),
-                        config.safety_margin,
-                    );
-                    let verdict = check_chain(
-                        &[p[1].curve],
-                        state.time,
-                        &config.limits,
-                        &view.obstacles,
-                        false,
-                        &Tolerance::default(),
-                    );
-                    verdict.is_feasible().then(|| p[1..].to_vec())
-                });
                 let wall = t_window.elapsed().as_secs_f64() * 1e3;
                 match fallback {
                     Some(rest) => {

@@ -28,6 +28,9 @@ use std::time::Instant;
 pub struct ScpSettings {
     /// de Casteljau sub-curves per segment whose hulls must clear obstacles.
     pub subcurves: usize,
+    /// The same for viability-tail segments: coarser hulls are conservative,
+    /// and the tail only has to show that the plan can go on.
+    pub tail_subcurves: usize,
     /// Gauss–Legendre nodes of the arc-length and energy models.
     pub quadrature_nodes: usize,
     pub max_iterations: usize,
@@ -55,6 +58,7 @@ impl Default for ScpSettings {
     fn default() -> Self {
         ScpSettings {
             subcurves: 4,
+            tail_subcurves: 2,
             quadrature_nodes: 4,
             max_iterations: 30,
             initial_trust_radius: 2.0,
@@ -652,13 +656,17 @@ impl<'p, 'a> Solver<'p, 'a> {
 
     fn linearize(&self, z: &[f64], curves: &[QuadBezier], trust: f64) -> Linearization {
         let p = self.problem;
-        let k = p.settings.subcurves;
         let dt = p.limits.segment_time;
         let (_, _, r_turn) = self.limits();
         let screen = self.screen_radius(trust);
         let mut hulls = Vec::new();
         let mut screened_out = Vec::new();
         for (i, c) in curves.iter().enumerate() {
+            let k = if i < p.segments {
+                p.settings.subcurves
+            } else {
+                p.settings.tail_subcurves.max(1)
+            };
             let t0 = p.start_time + i as f64 * dt;
             for (j, o) in p.obstacles.iter().enumerate() {
                 let radius = o.radius + p.settings.radius_margin;

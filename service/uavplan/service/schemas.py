@@ -345,6 +345,17 @@ class PlanResponse(Open):
     min_clearance: Num
     stats: WindowStats | None
     reason: str | None = None
+    guidance: GuidanceMode | None = Field(
+        default=None,
+        description=(
+            "the cost-to-go this window used: the requested guidance, or paper (straight line) when "
+            "the shortest-path guide could not be built within half the time budget; warnings says so"
+        ),
+    )
+    warnings: list[str] = Field(
+        default_factory=list,
+        description="anything the planner did other than asked, each naming the option and the reason",
+    )
     samples: list[Sample] | None = None
 
 
