@@ -650,9 +650,10 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
         "guided / paper of the optimised quantity (length m, flight time s, energy J) over the fields "
         "both modes finish; *p50 ratio* is guided / paper of the median window time, same run. "
         "`shortest_path+hold` also turns on the room-to-hold preference (`room_to_hold`: prefer plans "
-        "that end with a clear holding circle), and `shortest_path+tail` a one-segment viability tail "
-        "(`viability_tail: 1`: each window must also find one more flyable, unscored segment beyond "
-        "its m, so it does not end where no next window can go on); the other modes run at the default."
+        "that end with a clear holding circle), and `shortest_path+notail` turns the viability tail off "
+        "(`viability_tail: 0`; the default 1 makes each window also find one more flyable, unscored "
+        "segment beyond its m, so it does not end where no next window can go on); the other modes "
+        f"run at the defaults (viability tail {res['uavplan_defaults'].get('viability_tail', 0)})."
     )
     a("")
     rows = []

@@ -180,14 +180,14 @@ def scenario(
         raise ValueError(kind)
     doc["start_policy"] = policy
     doc["segments_per_window"] = m
-    # "<mode>+hold" / "<mode>+tail": that guidance with the room-to-hold
-    # preference, or a one-segment viability tail (study 8).
+    # "<mode>+hold" / "<mode>+notail": that guidance with the room-to-hold
+    # preference on, or without the viability tail (study 8).
     mode, _, extra = guidance.partition("+")
     doc["guidance"] = mode
     if extra == "hold":
         doc["room_to_hold"] = True
-    elif extra == "tail":
-        doc["viability_tail"] = 1
+    elif extra == "notail":
+        doc["viability_tail"] = 0
     elif extra:
         raise ValueError(guidance)
     return doc
@@ -773,7 +773,7 @@ def _ompl_version() -> str:
 
 #: Study 8's modes: paper guidance, shortest-path guidance, and shortest-path guidance with the
 #: room-to-hold preference; each comparison is against "paper".
-GUIDANCE = ("paper", "shortest_path", "shortest_path+hold", "shortest_path+tail")
+GUIDANCE = ("paper", "shortest_path", "shortest_path+hold", "shortest_path+notail")
 #: The metric each objective optimises, as the mission reports it.
 OBJECTIVE_METRIC = {"length": "length", "time": "time", "energy": "energy"}
 

@@ -64,7 +64,7 @@ def test_quick_writes_report_and_json(tmp_path, capsys):
     # Study 8: every guided mode is compared with paper guidance on the same missions, all verified.
     s8 = res["studies"]["guidance"]
     guided = set(GUIDANCE) - {"paper"}
-    assert {"shortest_path", "shortest_path+hold", "shortest_path+tail"} <= guided
+    assert {"shortest_path", "shortest_path+hold", "shortest_path+notail"} <= guided
     assert {c["guided"] for c in s8["comparisons"]} == guided
     assert sum(r["violations"] for r in s8["rows"]) == 0
     for c in s8["comparisons"]:
