@@ -18,7 +18,9 @@ use crate::bezier::Vec2;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::collections::VecDeque;
 use std::f64::consts::{PI, TAU};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// How a window scores the way from its last point to the goal.
@@ -550,6 +552,66 @@ impl GuideMap {
     }
 }
 
+/// Guides recently built, by the exact goal and circles they were built
+/// from. Fleet clients send the same map window after window, and building
+/// its tangent graph costs about as much as planning the window (1 ms for
+/// the paper's 50 circles).
+pub struct GuideCache {
+    capacity: usize,
+    /// Larger maps are built but not kept: each guide holds O(n) tangent
+    /// points per circle, and maps that large are rarely sent twice.
+    max_circles: usize,
+    entries: Mutex<VecDeque<(Vec<u64>, Arc<GuideMap>)>>,
+}
+
+impl GuideCache {
+    pub const fn new(capacity: usize, max_circles: usize) -> Self {
+        GuideCache {
+            capacity,
+            max_circles,
+            entries: Mutex::new(VecDeque::new()),
+        }
+    }
+
+    fn key(goal: Vec2, circles: &[Circle]) -> Vec<u64> {
+        let mut key = Vec::with_capacity(2 + 3 * circles.len());
+        key.extend([goal.x.to_bits(), goal.y.to_bits()]);
+        for c in circles {
+            key.extend([
+                c.center.x.to_bits(),
+                c.center.y.to_bits(),
+                c.radius.to_bits(),
+            ]);
+        }
+        key
+    }
+
+    /// The guide for this map, built (within `deadline`) unless it was
+    /// built recently; `None` if the build ran out of time.
+    pub fn get_or_build(
+        &self,
+        goal: Vec2,
+        circles: Vec<Circle>,
+        deadline: Option<Instant>,
+    ) -> Option<Arc<GuideMap>> {
+        let key = Self::key(goal, &circles);
+        // A poisoned lock only means another thread panicked mid-update of a
+        // cache of immutable guides; its entries are still whole.
+        let lock = || self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, hit)) = lock().iter().find(|(k, _)| *k == key) {
+            return Some(Arc::clone(hit));
+        }
+        let keep = circles.len() <= self.max_circles && self.capacity > 0;
+        let guide = Arc::new(GuideMap::build(goal, circles, deadline)?);
+        if keep {
+            let mut entries = lock();
+            entries.push_front((key, Arc::clone(&guide)));
+            entries.truncate(self.capacity);
+        }
+        Some(guide)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -693,5 +755,37 @@ mod tests {
                 None => prop_assert!(brute.is_infinite()),
             }
         }
+    }
+
+    #[test]
+    fn the_cache_returns_the_guide_built_for_the_same_map_and_only_that() {
+        let cache = GuideCache::new(2, 10);
+        let map = |r: f64| vec![circle(0.0, 0.0, r), circle(12.0, 3.0, 2.0)];
+        let goal = Vec2::new(20.0, 0.0);
+        let a = cache.get_or_build(goal, map(4.0), None).expect("built");
+        let again = cache.get_or_build(goal, map(4.0), None).expect("cached");
+        assert!(Arc::ptr_eq(&a, &again));
+        // Any change to a circle or the goal is another map.
+        let b = cache.get_or_build(goal, map(4.5), None).expect("built");
+        assert!(!Arc::ptr_eq(&a, &b));
+        let moved = cache
+            .get_or_build(Vec2::new(20.0, 1.0), map(4.0), None)
+            .expect("built");
+        assert!(!Arc::ptr_eq(&a, &moved));
+        // Capacity 2: the oldest, `a`, is gone; what comes back is equal to it.
+        let rebuilt = cache.get_or_build(goal, map(4.0), None).expect("built");
+        assert!(!Arc::ptr_eq(&a, &rebuilt));
+        let x = Vec2::new(-15.0, 1.0);
+        let fresh = GuideMap::new(goal, map(4.0));
+        let d = |g: &GuideMap| g.cost_to_go(x).expect("reachable").distance_from(x);
+        assert_eq!(d(&rebuilt), d(&fresh));
+        // Maps above the size limit are built but not kept.
+        let big: Vec<Circle> = (0..11).map(|i| circle(3.0 * i as f64, 30.0, 1.0)).collect();
+        let first = cache.get_or_build(goal, big.clone(), None).expect("built");
+        let second = cache.get_or_build(goal, big, None).expect("built");
+        assert!(!Arc::ptr_eq(&first, &second));
+        // A build that runs out of time is not an answer and is not kept.
+        let past = Instant::now() - std::time::Duration::from_millis(1);
+        assert!(cache.get_or_build(goal, map(5.0), Some(past)).is_none());
     }
 }

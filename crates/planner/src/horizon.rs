@@ -4,7 +4,7 @@
 use crate::aircraft::Aircraft;
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
-use crate::guidance::{Circle, Guidance, GuideMap};
+use crate::guidance::{Circle, Guidance, GuideCache, GuideMap};
 use crate::objectives::{CostContext, Objective};
 use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
@@ -468,20 +468,24 @@ pub fn build_guide(
     margin: f64,
     deadline: Option<Instant>,
 ) -> Option<GuideMap> {
-    GuideMap::build(
-        goal,
-        field
-            .obstacles
-            .iter()
-            .filter(|o| o.is_static())
-            .map(|o| Circle {
-                center: o.center,
-                radius: o.radius + margin,
-            })
-            .collect(),
-        deadline,
-    )
+    GuideMap::build(goal, guide_circles(field, margin), deadline)
 }
+
+fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
+    field
+        .obstacles
+        .iter()
+        .filter(|o| o.is_static())
+        .map(|o| Circle {
+            center: o.center,
+            radius: o.radius + margin,
+        })
+        .collect()
+}
+
+/// The guides windows built for themselves (no remembered map given),
+/// shared by every caller in the process.
+pub static WINDOW_GUIDES: GuideCache = GuideCache::new(16, 2000);
 
 /// Plans one window. Every returned plan has passed the exact check against
 /// the obstacles in view; when no start yields such a plan the answer is
@@ -529,14 +533,18 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 let now = Instant::now();
                 now + d.saturating_duration_since(now) / 2
             });
-            own_guide = build_guide(req.goal, req.field, config.safety_margin, half);
+            own_guide = WINDOW_GUIDES.get_or_build(
+                req.goal,
+                guide_circles(req.field, config.safety_margin),
+                half,
+            );
             if own_guide.is_none() {
                 warnings.push(format!(
                     "guidance: the shortest-path guide over {} static obstacles could not be built within half the time budget; this window scores the way to the goal by the straight line (guidance \"paper\")",
                     req.field.obstacles.iter().filter(|o| o.is_static()).count()
                 ));
             }
-            own_guide.as_ref()
+            own_guide.as_deref()
         }
     };
     let base = WindowProblem {
@@ -584,7 +592,11 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             let feasible = outcome.verdict.is_feasible();
             let holds = feasible
                 && (problem.terminal
-                    || ends_with_room_to_hold(problem.scored(&outcome.curves), problem.obstacles, loiter));
+                    || ends_with_room_to_hold(
+                        problem.scored(&outcome.curves),
+                        problem.obstacles,
+                        loiter,
+                    ));
             // Without the preference every feasible plan ranks as if it held.
             let safe = holds || (feasible && !prefer_hold);
             // Compare across arrival choices on the exact objective; the time
