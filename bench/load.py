@@ -4,8 +4,11 @@ Starts ``uavplan serve`` on 127.0.0.1 with ``--workers`` processes (or uses
 ``--url``), then for each concurrency level (default 1, 8, 32 clients) sends
 paper-field windows (``paper_random`` seeds 1..10, start window) until
 ``--requests`` have been answered or ``--duration`` seconds have passed, and
-reports throughput and p50/p95/p99 latency. Every request has a timeout, and
-the server it started is always stopped.
+reports throughput and p50/p95/p99 latency. As a baseline measured in the same
+run, each level also sends ``GET /healthz`` the same way: the throughput of the
+HTTP stack and of this load generator alone on this machine, which bounds what
+``/plan`` could reach. Every request has a timeout, and the server it started
+is always stopped.
 
     python -m bench.load --workers 2 --requests 600 --json load.json
 """
@@ -52,6 +55,9 @@ def window(seed: int, policy: str | None = None, state: str = "start") -> dict[s
     return body
 
 
+JSON = {"content-type": "application/json"}
+
+
 def percentile(values: list[float], q: float) -> float:
     if not values:
         return float("nan")
@@ -63,8 +69,14 @@ def percentile(values: list[float], q: float) -> float:
 
 
 async def run_level(
-    url: str, clients: int, total: int, duration: float, bodies: list[bytes], headers: dict[str, str]
+    url: str,
+    clients: int,
+    total: int,
+    duration: float,
+    bodies: list[bytes] | None,
+    headers: dict[str, str],
 ) -> dict[str, Any]:
+    """``POST /plan`` with ``bodies`` in turn, or ``GET /healthz`` when ``bodies`` is None."""
     latencies: list[float] = []
     statuses: dict[str, int] = {}
     sent = 0
@@ -75,11 +87,14 @@ async def run_level(
         async def worker(i: int) -> None:
             nonlocal sent
             while sent < total and time.perf_counter() < stop_at:
-                body = bodies[sent % len(bodies)]
+                body = bodies[sent % len(bodies)] if bodies else None
                 sent += 1
                 t0 = time.perf_counter()
                 try:
-                    r = await http.post("/plan", content=body, headers={"content-type": "application/json"})
+                    if body is None:
+                        r = await http.get("/healthz")
+                    else:
+                        r = await http.post("/plan", content=body, headers=JSON)
                     key = str(r.status_code)
                 except httpx.HTTPError as e:
                     key = type(e).__name__
@@ -166,21 +181,28 @@ def main(argv: list[str] | None = None) -> int:
         proc, url = start_server(args.workers)
     try:
         asyncio.run(run_level(url, 1, args.warmup, 30.0, bodies, headers))
-        results = [
-            asyncio.run(run_level(url, int(c), args.requests, args.duration, bodies, headers))
-            for c in args.clients.split(",")
-        ]
+        results = []
+        for c in args.clients.split(","):
+            r = asyncio.run(run_level(url, int(c), args.requests, args.duration, bodies, headers))
+            base = asyncio.run(run_level(url, int(c), args.requests, args.duration, None, headers))
+            r["healthz_rps"] = base["throughput_rps"]
+            r["healthz_p99_ms"] = base["p99_ms"]
+            results.append(r)
     finally:
         if proc is not None:
             stop_server(proc)
     print(
         f"POST /plan on paper fields, {url}, workers={args.workers if proc else '?'}, {os.cpu_count()} CPUs"
     )
-    print(f"{'clients':>7} {'requests':>8} {'req/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8}  statuses")
+    print(
+        f"{'clients':>7} {'requests':>8} {'req/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
+        f"{'healthz req/s':>13} {'ratio':>6}  statuses"
+    )
     for r in results:
         print(
             f"{r['clients']:>7} {r['requests']:>8} {r['throughput_rps']:>8.1f} {r['p50_ms']:>8.1f} "
-            f"{r['p95_ms']:>8.1f} {r['p99_ms']:>8.1f}  {r['statuses']}"
+            f"{r['p95_ms']:>8.1f} {r['p99_ms']:>8.1f} {r['healthz_rps']:>13.1f} "
+            f"{r['throughput_rps'] / r['healthz_rps']:>6.2f}  {r['statuses']}"
         )
     if args.json:
         with open(args.json, "w") as f:
