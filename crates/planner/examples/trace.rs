@@ -32,6 +32,19 @@ fn main() {
         s.viability_tail = t;
     }
     let r = plan_mission(&s.mission(), None).expect("valid scenario");
+    if std::env::var("TRACE_ENERGY").is_ok() {
+        for (i, seg) in r.segments.iter().enumerate() {
+            let slowest = (0..=1000)
+                .map(|k| seg.curve.derivative(k as f64 / 1000.0).norm() / seg.duration)
+                .fold(f64::INFINITY, f64::min);
+            println!(
+                "seg {i:>2}: length {:.3} m, slowest {slowest:.3} m/s, energy {:.1} J, p {:?}",
+                seg.length(),
+                planner::objectives::segment_energy(&s.aircraft, &seg.curve, seg.duration),
+                seg.curve.p
+            );
+        }
+    }
     for (w, seg) in r.windows.iter().zip(&r.segments) {
         println!(
             "win {:>2} ({:.1},{:.1}) {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms len {:.3} win {:?} hold {:?}",
