@@ -30,7 +30,9 @@ import httpx
 from uavplan import scenarios
 
 
-def window(seed: int, policy: str | None = None, state: str = "start") -> dict[str, Any]:
+def window(
+    seed: int, policy: str | None = None, state: str = "start", tail: int | None = None
+) -> dict[str, Any]:
     """A ``POST /plan`` body on paper field ``seed``: the mission's first window (heading free), or
     with ``state="mid"`` the window after four committed segments (position, velocity and time from a
     planned mission), as a fleet in flight sends it."""
@@ -52,6 +54,8 @@ def window(seed: int, policy: str | None = None, state: str = "start") -> dict[s
     }
     if policy is not None:
         body["start_policy"] = policy
+    if tail is not None:
+        body["viability_tail"] = tail
     return body
 
 
@@ -172,9 +176,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--markdown", default=None, help="also write a markdown report here (e.g. docs/load.md)")
     p.add_argument("--policy", default=None, help="start_policy of the requests (default: the server's)")
     p.add_argument("--state", choices=["start", "mid"], default="start", help="first or mid-mission windows")
+    p.add_argument("--tail", type=int, default=None, help="viability_tail of the requests")
     args = p.parse_args(argv)
 
-    bodies = [json.dumps(window(seed, args.policy, args.state)).encode() for seed in range(1, 11)]
+    bodies = [json.dumps(window(seed, args.policy, args.state, args.tail)).encode() for seed in range(1, 11)]
     headers = {"X-API-Key": args.api_key} if args.api_key and args.url else {}
     proc = None
     url = args.url
@@ -233,7 +238,8 @@ def markdown(args: argparse.Namespace, results: list[dict[str, Any]]) -> str:
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Requests: paper random fields 1–10, "
         f"{args.state} window, length objective, server defaults otherwise (start policy "
         f"`{args.policy or d['start_policy']}`, guidance `{d['guidance']}`, viability tail "
-        f"{d['viability_tail']}). *healthz req/s* is `GET /healthz` sent the same way right after: what the "
+        f"{d['viability_tail'] if args.tail is None else args.tail}). *healthz req/s* is `GET /healthz` sent "
+        "the same way right after: what the "
         "HTTP stack and the generator alone reach here, the ceiling for `/plan`.",
         "",
         "| clients | requests | req/s | p50 ms | p95 ms | p99 ms | healthz req/s | req/s / healthz "
