@@ -130,6 +130,9 @@ def test_plan_each_objective_is_verified_safe(client: TestClient, objective: str
     assert doc["status"] in ("ok", "deadline")
     assert doc["commit"] == 1 and len(doc["segments"]) == uavplan.defaults()["segments_per_window"]
     assert set(doc["stats"]) >= {"scp_iterations", "starts_tried", "starts_feasible", "solve_time_ms"}
+    # Time inside the convex solver is part of the window's wall time, and never nothing.
+    assert 0 < doc["stats"]["solver_time_ms"] <= doc["stats"]["solve_time_ms"]
+    assert doc["stats"]["solves"] >= doc["stats"]["starts_tried"] >= 1
     assert doc["min_clearance"] >= 0
     for seg in doc["segments"]:
         assert set(seg) >= {"control_points", "start_time", "end_time", "length", "speed"}

@@ -169,6 +169,9 @@ fn viability_tails_are_flyable_continuations_that_the_objective_ignores() {
         let plan = plan_window(&req).expect("a plan");
         assert_eq!(plan.segments.len(), s.segments_per_window);
         assert_eq!(plan.tail.len(), 1);
+        // The window's counters add up its starts' solver time and iterations.
+        assert!(plan.stats.solver_ms > 0.0 && plan.stats.solver_ms <= plan.wall_time_ms);
+        assert!(plan.stats.ipm_iterations >= plan.stats.solves && plan.stats.solves >= 1);
         // The tail reaches past the field of view, so it can only be clear
         // of what the window saw.
         let view = field.in_view(

@@ -308,6 +308,7 @@ class WindowStats(Open):
     starts_tried: int
     starts_feasible: int
     solve_time_ms: Num
+    solver_time_ms: Num = Field(default=None, description="of solve_time_ms, the time inside Clarabel")
 
 
 class Sample(BaseModel):
