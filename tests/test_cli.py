@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from uavplan import scenarios
 from uavplan.cli import main
 
-from bench.verifier import verify_mission
+from bench.verifier import bezier_eval, verify_mission
 
 SUMMARY_ROWS = ("status", "segments", "length m", "time s", "energy J", "min clearance m", "median window ms")
 
@@ -60,6 +62,14 @@ def test_plan_a_file_writes_a_verified_result(tmp_path: Path, capsys: pytest.Cap
     assert table(out)["segments"] == str(len(result["segments"]))
     report = verify_mission(result, scenario)
     assert report.ok, report.violations
+    # The peak speed row against the verifier's own dense evaluation of the curves.
+    t = np.linspace(0.0, 1.0, 4001)
+    dense = 0.0
+    for seg in result["segments"]:
+        pts = bezier_eval(seg["control_points"], t)[0]
+        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(t)
+        dense = max(dense, float(chords.max()) / (seg["end_time"] - seg["start_time"]))
+    assert math.isclose(float(table(out)["peak speed m/s"]), dense, abs_tol=0.01)
 
 
 def test_plan_full_knowledge(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 from pathlib import Path
@@ -66,6 +67,23 @@ def _pct(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, round(q * (len(s) - 1))))]
 
 
+def peak_speed(segments: list[dict[str, Any]]) -> float | None:
+    """The fastest instant of the path, m/s. |B'(t)| is the norm of an affine function of t, so
+    its maximum is at an end: twice the longer leg over the segment's duration. Shown beside the
+    energy because the paper's efficiency model makes a brief peak very expensive."""
+    peaks = [
+        2.0
+        * max(
+            math.dist(s["control_points"][0], s["control_points"][1]),
+            math.dist(s["control_points"][1], s["control_points"][2]),
+        )
+        / (s["end_time"] - s["start_time"])
+        for s in segments
+        if s["end_time"] > s["start_time"]
+    ]
+    return max(peaks) if peaks else None
+
+
 def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     m = result.get("metrics") or {}
     ms = [float(w["wall_time_ms"]) for w in result.get("windows", []) if w.get("wall_time_ms") is not None]
@@ -83,6 +101,7 @@ def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
         ("length m", f(m.get("length"), 2)),
         ("time s", f(m.get("time"), 2)),
         ("energy J", f(m.get("energy"), 1)),
+        ("peak speed m/s", f(peak_speed(result.get("segments", [])), 2)),
         ("min clearance m", f(m.get("min_clearance"), 3)),
         ("windows", str(len(ms))),
         ("median window ms", f(statistics.median(ms), 2) if ms else "-"),
