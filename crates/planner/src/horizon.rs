@@ -456,6 +456,76 @@ struct Best {
     min_clearance: f64,
 }
 
+/// What a window's search has found so far, over every start it solved.
+struct Search {
+    deadline: Option<Instant>,
+    /// Radius of the holding circle that `room_to_hold` checks.
+    loiter: f64,
+    best: Option<Best>,
+    reports: Vec<StartReport>,
+    stats: ScpStats,
+    deadline_reached: bool,
+}
+
+impl Search {
+    /// Solves `problem` from each start in turn, keeping the best feasible
+    /// plan; `stop_at_first` ends at the first one that ranks as safe.
+    fn solve(
+        &mut self,
+        problem: &WindowProblem,
+        starts: Vec<(StartKind, Vec<f64>)>,
+        stop_at_first: bool,
+        prefer_hold: bool,
+    ) {
+        for (kind, z0) in starts {
+            if self.deadline.is_some_and(|d| Instant::now() >= d) {
+                self.deadline_reached = true;
+                return;
+            }
+            let outcome = Solver::new(problem).run(z0, self.deadline);
+            self.stats.absorb(&outcome.stats);
+            let feasible = outcome.verdict.is_feasible();
+            let holds = feasible
+                && (problem.terminal
+                    || ends_with_room_to_hold(
+                        problem.scored(&outcome.curves),
+                        problem.obstacles,
+                        self.loiter,
+                    ));
+            // Without the preference every feasible plan ranks as if it held.
+            let safe = holds || (feasible && !prefer_hold);
+            // Compare across arrival choices on the exact objective; the time
+            // objective of an arriving window is its segment count.
+            self.reports.push(StartReport {
+                kind,
+                segments: problem.segments,
+                feasible,
+                objective: outcome.objective,
+                stats: outcome.stats,
+            });
+            let better = |b: &Best| {
+                (safe && !b.safe) || (safe == b.safe && outcome.objective < b.objective - 1e-12)
+            };
+            if feasible && self.best.as_ref().is_none_or(better) {
+                self.best = Some(Best {
+                    curves: outcome.curves,
+                    safe,
+                    holds,
+                    objective: outcome.objective,
+                    kind,
+                    planned: problem.segments,
+                    terminal: problem.terminal,
+                    short_last: problem.short_last,
+                    min_clearance: outcome.verdict.min_clearance,
+                });
+                if stop_at_first && safe {
+                    return;
+                }
+            }
+        }
+    }
+}
+
 /// The guide around every static obstacle of `field` (grown by `margin`).
 pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
     build_guide(goal, field, margin, None).expect("no deadline to miss")
@@ -569,65 +639,13 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         .to_go(req.state.position)
         .distance_from(req.state.position);
 
-    let mut reports = Vec::new();
-    let mut stats = ScpStats::default();
-    let mut best: Option<Best> = None;
-    let mut deadline_reached = false;
-    let loiter = limits.loiter_radius();
-    let solve = |problem: &WindowProblem,
-                 starts: Vec<(StartKind, Vec<f64>)>,
-                 stop_at_first: bool,
-                 prefer_hold: bool,
-                 best: &mut Option<Best>,
-                 reports: &mut Vec<StartReport>,
-                 stats: &mut ScpStats,
-                 deadline_reached: &mut bool| {
-        for (kind, z0) in starts {
-            if req.deadline.is_some_and(|d| Instant::now() >= d) {
-                *deadline_reached = true;
-                return;
-            }
-            let outcome = Solver::new(problem).run(z0, req.deadline);
-            stats.absorb(&outcome.stats);
-            let feasible = outcome.verdict.is_feasible();
-            let holds = feasible
-                && (problem.terminal
-                    || ends_with_room_to_hold(
-                        problem.scored(&outcome.curves),
-                        problem.obstacles,
-                        loiter,
-                    ));
-            // Without the preference every feasible plan ranks as if it held.
-            let safe = holds || (feasible && !prefer_hold);
-            // Compare across arrival choices on the exact objective; the time
-            // objective of an arriving window is its segment count.
-            reports.push(StartReport {
-                kind,
-                segments: problem.segments,
-                feasible,
-                objective: outcome.objective,
-                stats: outcome.stats,
-            });
-            let better = |b: &Best| {
-                (safe && !b.safe) || (safe == b.safe && outcome.objective < b.objective - 1e-12)
-            };
-            if feasible && best.as_ref().is_none_or(better) {
-                *best = Some(Best {
-                    curves: outcome.curves,
-                    safe,
-                    holds,
-                    objective: outcome.objective,
-                    kind,
-                    planned: problem.segments,
-                    terminal: problem.terminal,
-                    short_last: problem.short_last,
-                    min_clearance: outcome.verdict.min_clearance,
-                });
-                if stop_at_first && safe {
-                    return;
-                }
-            }
-        }
+    let mut search = Search {
+        deadline: req.deadline,
+        loiter: limits.loiter_radius(),
+        best: None,
+        reports: Vec::new(),
+        stats: ScpStats::default(),
+        deadline_reached: false,
     };
     let lazy = config.start_policy == StartPolicy::FirstFeasible;
 
@@ -639,13 +657,13 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
         for short_last in [false, true] {
             // The shorter last segment is only a fallback when no full-length
             // arrival exists and the goal is closer than ℓ_min.
-            if short_last && (best.is_some() || distance >= limits.min_length) {
+            if short_last && (search.best.is_some() || distance >= limits.min_length) {
                 break;
             }
             // More segments than k_hi only when no quicker arrival exists:
             // from close to the goal at a bad angle, the way in is a loop.
             for k in k_lo..=m {
-                if k > k_hi && best.is_some() {
+                if k > k_hi && search.best.is_some() {
                     break;
                 }
                 let problem = WindowProblem {
@@ -658,24 +676,15 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 // Arrival windows are cheap to get right: stop at the first
                 // feasible start for each segment count.
                 let starts = guesses(&problem, config, req.warm_start);
-                solve(
-                    &problem,
-                    starts,
-                    true,
-                    config.room_to_hold,
-                    &mut best,
-                    &mut reports,
-                    &mut stats,
-                    &mut deadline_reached,
-                );
-                if best.is_some() && (lazy || config.objective == Objective::Time) {
+                search.solve(&problem, starts, true, config.room_to_hold);
+                if search.best.is_some() && (lazy || config.objective == Objective::Time) {
                     break;
                 }
             }
         }
     }
     let unsettled = |b: &Option<Best>| b.as_ref().is_none_or(|b| !b.safe);
-    if unsettled(&best) && !deadline_reached {
+    if unsettled(&search.best) && !search.deadline_reached {
         // With a tail, a plan that can go on is sought first. If there is
         // none and the caller has a previous plan to fly on along (the warm
         // start), the window fails so that it keeps to that plan, which could
@@ -688,26 +697,22 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             tails.push(0);
         }
         for tail in tails {
-            if best.is_some() || deadline_reached {
+            if search.best.is_some() || search.deadline_reached {
                 break;
             }
             let problem = WindowProblem {
                 tail,
                 ..base.clone()
             };
-            solve(
+            search.solve(
                 &problem,
                 guesses(&problem, config, req.warm_start),
                 lazy,
                 config.room_to_hold,
-                &mut best,
-                &mut reports,
-                &mut stats,
-                &mut deadline_reached,
             );
             // The fan is a rescue for feasibility only: sought for room to
             // hold as well, its wide guesses buy safe ends with long detours.
-            if best.is_none() && !deadline_reached {
+            if search.best.is_none() && !search.deadline_reached {
                 // Many extra starts, each given fewer iterations: a rescue
                 // that needs more is rarely found by a fan guess anyway.
                 let fan = WindowProblem {
@@ -717,18 +722,9 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                     },
                     ..problem
                 };
-                solve(
-                    &fan,
-                    fan_guesses(&fan, config),
-                    true,
-                    config.room_to_hold,
-                    &mut best,
-                    &mut reports,
-                    &mut stats,
-                    &mut deadline_reached,
-                );
+                search.solve(&fan, fan_guesses(&fan, config), true, config.room_to_hold);
             }
-            if tail < base.tail && best.is_some() {
+            if tail < base.tail && search.best.is_some() {
                 warnings.push(format!(
                     "viability_tail: no plan that can go on for {} more segment(s) was found; this one may lead where no later window can",
                     base.tail
@@ -736,6 +732,13 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
             }
         }
     }
+    let Search {
+        best,
+        reports,
+        stats,
+        deadline_reached,
+        ..
+    } = search;
     let Some(best) = best else {
         let reason = if deadline_reached {
             "the time budget ran out before any start reached a feasible plan".to_string()
