@@ -31,9 +31,9 @@ pub struct PlannerConfig {
     pub guidance: Guidance,
     /// Prefer plans that end with room to hold (soft term in the SCP, then
     /// the choice among the regular starts). Off by default: it costs SCP
-    /// iterations and, with `FirstFeasible`, more starts (2–3× the window
-    /// time), buys nothing with paper guidance, and with shortest-path
-    /// guidance raises arrival on dense fields (docs/benchmarks.md, study 8).
+    /// iterations and more starts (1.1–1.6× the window time) and 4–6% of the
+    /// objective; with shortest-path guidance it raises arrival on the trap
+    /// and dense fields (docs/benchmarks.md, study 8).
     pub room_to_hold: bool,
     /// Unscored segments each window must also find flyable beyond its m,
     /// so that it does not end where no next window can go on (recursive
@@ -528,17 +528,7 @@ impl Search {
 
 /// The guide around every static obstacle of `field` (grown by `margin`).
 pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
-    build_guide(goal, field, margin, None).expect("no deadline to miss")
-}
-
-/// As `guide_for`, or `None` once `deadline` passes.
-pub fn build_guide(
-    goal: Vec2,
-    field: &ObstacleField,
-    margin: f64,
-    deadline: Option<Instant>,
-) -> Option<GuideMap> {
-    GuideMap::build(goal, guide_circles(field, margin), deadline)
+    GuideMap::new(goal, guide_circles(field, margin))
 }
 
 fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {

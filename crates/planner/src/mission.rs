@@ -356,32 +356,38 @@ pub fn plan_mission(
             deadline,
         };
         // Fly on along the last safe plan while it lasts and stays clear of
-        // everything in view now.
-        let fallback = previous.as_ref().filter(|p| p.len() >= 2).and_then(|p| {
-            let view = mission.field.in_view(
-                state.position,
-                state.time,
-                dt,
-                config.field_of_view(),
-                config.safety_margin,
-            );
-            let verdict = check_chain(
-                &[p[1].curve],
-                state.time,
-                &config.limits,
-                &view.obstacles,
-                false,
-                &Tolerance::default(),
-            );
-            verdict.is_feasible().then(|| p[1..].to_vec())
-        });
+        // everything in view now (only looked at when the window fails).
+        let fly_on = || {
+            previous.as_ref().filter(|p| p.len() >= 2).and_then(|p| {
+                let view = mission.field.in_view(
+                    state.position,
+                    state.time,
+                    dt,
+                    config.field_of_view(),
+                    config.safety_margin,
+                );
+                let verdict = check_chain(
+                    &[p[1].curve],
+                    state.time,
+                    &config.limits,
+                    &view.obstacles,
+                    false,
+                    &Tolerance::default(),
+                );
+                verdict.is_feasible().then(|| p[1..].to_vec())
+            })
+        };
         let mut planned = plan_window(&req);
-        if planned.is_err() && fallback.is_none() && config.viability_tail > 0 {
-            // Nothing left to fly on: a plan without the tail beats none.
-            planned = plan_window(&WindowRequest {
-                warm_start: None,
-                ..req
-            });
+        let mut fallback = None;
+        if planned.is_err() {
+            fallback = fly_on();
+            if fallback.is_none() && config.viability_tail > 0 {
+                // Nothing left to fly on: a plan without the tail beats none.
+                planned = plan_window(&WindowRequest {
+                    warm_start: None,
+                    ..req
+                });
+            }
         }
         let (segment, arrived) = match planned {
             Ok(plan) => {

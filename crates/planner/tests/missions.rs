@@ -15,6 +15,29 @@ fn all_obstacles(s: &Scenario) -> Vec<Obstacle> {
     s.field().obstacles
 }
 
+/// A window from `position` at `velocity` (time 0) toward the paper's goal,
+/// with no guide, warm start or deadline.
+fn window_to_the_goal<'a>(
+    field: &'a ObstacleField,
+    config: &'a PlannerConfig,
+    position: Vec2,
+    velocity: Vec2,
+) -> WindowRequest<'a> {
+    WindowRequest {
+        state: State {
+            position,
+            velocity: Some(velocity),
+            time: 0.0,
+        },
+        goal: Vec2::new(100.0, 100.0),
+        field,
+        config,
+        guide: None,
+        warm_start: None,
+        deadline: None,
+    }
+}
+
 fn assert_mission_safe(s: &Scenario) -> MissionStatus {
     let result = plan_mission(&s.mission(), None).expect("a valid scenario");
     let short_last = result
@@ -104,19 +127,7 @@ fn guided_windows_score_the_way_round_not_the_straight_line() {
     s.guidance = Guidance::ShortestPath;
     let field = s.field();
     let config = s.config();
-    let req = WindowRequest {
-        state: State {
-            position: Vec2::new(20.0, 20.0),
-            velocity: Some(Vec2::new(8.0, 8.0)),
-            time: 0.0,
-        },
-        goal: Vec2::new(100.0, 100.0),
-        field: &field,
-        config: &config,
-        guide: None,
-        warm_start: None,
-        deadline: None,
-    };
+    let req = window_to_the_goal(&field, &config, Vec2::new(20.0, 20.0), Vec2::new(8.0, 8.0));
     let plan = plan_window(&req).expect("a plan in front of the wall");
     let end = plan.segments.last().expect("segments").curve.p[2];
     let planned: f64 = plan.segments.iter().map(|x| x.length()).sum();
@@ -143,8 +154,8 @@ fn guided_windows_score_the_way_round_not_the_straight_line() {
 fn viability_tails_are_flyable_continuations_that_the_objective_ignores() {
     // With a tail, every window's plan goes on by `tail` more segments that
     // pass the dense verifier against the obstacles in view, joined C1 to the
-    // plan; its objective is that
-    // of the planned segments alone; and missions stay safe.
+    // plan; its objective is that of the planned segments alone; and
+    // missions stay safe.
     for objective in [Objective::Length, Objective::Time, Objective::Energy] {
         let mut s = Scenario::paper_random(3);
         s.objective = objective;
@@ -153,19 +164,7 @@ fn viability_tails_are_flyable_continuations_that_the_objective_ignores() {
         s.guidance = Guidance::Paper;
         let field = s.field();
         let config = s.config();
-        let req = WindowRequest {
-            state: State {
-                position: Vec2::new(20.0, 15.0),
-                velocity: Some(Vec2::new(9.0, 8.0)),
-                time: 0.0,
-            },
-            goal: Vec2::new(100.0, 100.0),
-            field: &field,
-            config: &config,
-            guide: None,
-            warm_start: None,
-            deadline: None,
-        };
+        let req = window_to_the_goal(&field, &config, Vec2::new(20.0, 15.0), Vec2::new(9.0, 8.0));
         let plan = plan_window(&req).expect("a plan");
         assert_eq!(plan.segments.len(), s.segments_per_window);
         assert_eq!(plan.tail.len(), 1);
@@ -215,17 +214,8 @@ fn a_map_too_large_to_route_within_the_budget_falls_back_to_the_straight_line_an
     assert_eq!(config.guidance, Guidance::ShortestPath);
     let began = std::time::Instant::now();
     let req = WindowRequest {
-        state: State {
-            position: Vec2::new(0.0, 0.0),
-            velocity: Some(Vec2::new(9.0, 9.0)),
-            time: 0.0,
-        },
-        goal: Vec2::new(100.0, 100.0),
-        field: &field,
-        config: &config,
-        guide: None,
-        warm_start: None,
         deadline: Some(began + std::time::Duration::from_millis(300)),
+        ..window_to_the_goal(&field, &config, Vec2::new(0.0, 0.0), Vec2::new(9.0, 9.0))
     };
     let plan = plan_window(&req).expect("an open field has a plan");
     let took = began.elapsed().as_secs_f64();
