@@ -29,6 +29,18 @@ fn tune(scp: &mut planner::scp::ScpSettings) {
     if let Some(v) = get("BAR_LOITER") {
         scp.loiter_weight = v;
     }
+    if let Some(v) = get("BAR_NODES") {
+        scp.quadrature_nodes = v as usize;
+    }
+    if let Some(v) = get("BAR_STALL") {
+        scp.stall_steps = v as usize;
+    }
+    if let Some(v) = get("BAR_ETOL") {
+        scp.early_tolerance = v;
+    }
+    if let Some(v) = get("BAR_EARLY") {
+        scp.early_accept_after = v as usize;
+    }
     if let Some(v) = get("BAR_ITERS") {
         scp.max_iterations = v as usize;
     }
@@ -63,14 +75,23 @@ fn main() {
         _ => (1..=fields).map(Scenario::paper_random).collect(),
     };
     let fields = scenarios.len();
+    let only = std::env::var("BAR_OBJ")
+        .ok()
+        .and_then(|o| Objective::parse(&o));
     for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        if only.is_some_and(|o| o != objective) {
+            continue;
+        }
         let (mut reached, mut violations) = (0, 0);
         let mut windows = Vec::new();
         let mut missions = Vec::new();
         let mut solves = Vec::new();
         let mut failed: Vec<String> = Vec::new();
         let mut flown: Vec<f64> = Vec::new();
+        let mut scored: Vec<f64> = Vec::new();
         let mut probe = [0.0f64; 6];
+        let mut breakdown: std::collections::BTreeMap<String, (usize, f64, usize)> =
+            Default::default();
         for base in &scenarios {
             let mut s = base.clone();
             s.guidance = guidance;
@@ -89,6 +110,11 @@ fn main() {
             reached += r.reached_goal() as usize;
             if r.reached_goal() {
                 flown.push(r.metrics.length);
+                scored.push(match objective {
+                    Objective::Length => r.metrics.length,
+                    Objective::Time => r.metrics.time,
+                    Objective::Energy => r.metrics.energy,
+                });
             }
             if !r.reached_goal() {
                 failed.push(format!(
@@ -113,8 +139,26 @@ fn main() {
             violations += v.violations.len();
             windows.extend(r.windows.iter().map(|w| w.wall_time_ms));
             missions.push(r.wall_time_ms);
+            if std::env::var("BAR_MISSIONS").is_ok() {
+                let inside: f64 = r.windows.iter().map(|w| w.wall_time_ms).sum();
+                let solves: usize = r.windows.iter().map(|w| w.stats.solves).sum();
+                eprintln!(
+                    "    mission {:<18} wall {:>7.1} ms, windows {:>3} sum {:>7.1} ms, solves {:>4}, energy {:.1}",
+                    s.name.clone().unwrap_or_default(),
+                    r.wall_time_ms,
+                    r.windows.len(),
+                    inside,
+                    solves,
+                    r.metrics.energy
+                );
+            }
             solves.extend(r.windows.iter().map(|w| w.stats.solves as f64));
             for w in &r.windows {
+                let key = format!("{}:{:?}", w.starts_tried, w.winning_start);
+                let e = breakdown.entry(key).or_insert((0usize, 0.0f64, 0usize));
+                e.0 += 1;
+                e.1 += w.wall_time_ms;
+                e.2 += w.stats.solves;
                 probe[0] += w.stats.solves as f64;
                 probe[1] += w.stats.solver_ms;
                 probe[2] += w.stats.ipm_iterations as f64;
@@ -133,7 +177,18 @@ fn main() {
             solves.iter().sum::<f64>() / solves.len() as f64,
             flown.iter().sum::<f64>() / flown.len().max(1) as f64
         );
+        eprintln!(
+            "  objective over arrivals: median {:.2}, mean {:.2}",
+            pct(&mut scored.clone(), 0.5),
+            scored.iter().sum::<f64>() / scored.len().max(1) as f64
+        );
         eprintln!("  per solve: clarabel ms/solve {:.3}, ipm/solve {:.1}, wall ms/solve {:.3}, max rows mean {:.0}", probe[1]/probe[0], probe[2]/probe[0], probe[3]/probe[0], probe[4]/probe[5]);
+        if std::env::var("BAR_BREAKDOWN").is_ok() {
+            let total: f64 = breakdown.values().map(|v| v.1).sum();
+            for (k, (n, ms, sv)) in &breakdown {
+                eprintln!("    starts:winner {k:<22} windows {n:>5}  time share {:>5.1}%  ms/window {:>7.2}  solves/window {:>5.1}", 100.0 * ms / total, ms / *n as f64, *sv as f64 / *n as f64);
+            }
+        }
         if !failed.is_empty() {
             println!("  failed: {}", failed.join(" "));
         }

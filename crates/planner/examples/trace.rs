@@ -31,15 +31,27 @@ fn main() {
     if let Some(t) = std::env::var("BAR_TAIL").ok().and_then(|v| v.parse().ok()) {
         s.viability_tail = t;
     }
-    let r = plan_mission(&s.mission(), None).expect("valid scenario");
+    let mut mission = s.mission();
+    let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = get("BAR_EARLY") {
+        mission.config.scp.early_accept_after = v as usize;
+    }
+    if let Some(v) = get("BAR_STALL") {
+        mission.config.scp.stall_steps = v as usize;
+    }
+    if let Some(v) = get("BAR_ETOL") {
+        mission.config.scp.early_tolerance = v;
+    }
+    let r = plan_mission(&mission, None).expect("valid scenario");
     if std::env::var("TRACE_ENERGY").is_ok() {
         for (i, seg) in r.segments.iter().enumerate() {
             let slowest = (0..=1000)
                 .map(|k| seg.curve.derivative(k as f64 / 1000.0).norm() / seg.duration)
                 .fold(f64::INFINITY, f64::min);
             println!(
-                "seg {i:>2}: length {:.3} m, slowest {slowest:.3} m/s, energy {:.1} J, p {:?}",
+                "seg {i:>2}: length {:.3} m, slowest {slowest:.3} m/s, fastest {:.3} m/s, energy {:.1} J, p {:?}",
                 seg.length(),
+                seg.curve.derivative(0.0).norm().max(seg.curve.derivative(1.0).norm()) / seg.duration,
                 planner::objectives::segment_energy(&s.aircraft, &seg.curve, seg.duration),
                 seg.curve.p
             );

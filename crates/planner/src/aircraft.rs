@@ -53,10 +53,13 @@ impl Aircraft {
     }
 
     /// The paper's propulsive efficiency η(V), dimensionless.
+    /// Airspeed where the paper's η(V) falls to zero, m/s.
+    pub const EFFICIENCY_CUTOFF_SPEED: f64 = 20.0;
+
     pub fn efficiency(speed: f64) -> f64 {
         if speed <= 10.0 {
             0.06 * speed
-        } else if speed < 20.0 {
+        } else if speed < Self::EFFICIENCY_CUTOFF_SPEED {
             ((-0.0024 * speed + 0.084) * speed - 0.9) * speed + 3.6
         } else {
             0.00001

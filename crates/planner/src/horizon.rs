@@ -482,7 +482,7 @@ impl Search {
                 self.deadline_reached = true;
                 return;
             }
-            let outcome = Solver::new(problem).run(z0, self.deadline);
+            let outcome = Solver::new(problem).receding().run(z0, self.deadline);
             self.stats.absorb(&outcome.stats);
             let feasible = outcome.verdict.is_feasible();
             let holds = feasible

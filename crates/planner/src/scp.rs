@@ -52,6 +52,23 @@ pub struct ScpSettings {
     /// metre by which the holding circle at the window's end cuts into a
     /// static obstacle. Zero turns it off.
     pub loiter_weight: f64,
+    /// Real-time iteration, for receding-horizon windows
+    /// (`Solver::receding`): after this many accepted steps, stop at the
+    /// first iterate that passes the exact check instead of running to
+    /// convergence. The next window starts from this plan shifted, so the
+    /// optimisation carries on across windows. Arriving windows and
+    /// full-knowledge solves run to convergence. Zero never stops early.
+    /// Limiting it to the warm start (fresh guesses to convergence) arrived
+    /// less often in measurement: 1,369 against 1,377 of 1,380 missions.
+    pub early_accept_after: usize,
+    /// Give a start up when its violation has not halved over this many
+    /// accepted steps: it is converging to an infeasible point, and the
+    /// next start is cheaper than the remaining iterations. Zero never.
+    pub stall_steps: usize,
+    /// The early stop also waits until a step's predicted decrease is below
+    /// this (scaled merit units): a step that still had much to gain has
+    /// not settled.
+    pub early_tolerance: f64,
 }
 
 impl Default for ScpSettings {
@@ -71,6 +88,9 @@ impl Default for ScpSettings {
             turn_margin_relative: 2e-5,
             tolerance: 1e-3,
             loiter_weight: 0.5,
+            early_accept_after: 1,
+            stall_steps: 3,
+            early_tolerance: 0.1,
         }
     }
 }
@@ -405,6 +425,9 @@ struct Linearization {
     slowest: Vec<Option<(f64, Vec<f64>)>>,
     /// Energy model per segment and node: (ū, s̄, h, h', H).
     energy: Vec<Vec<EnergyNode>>,
+    /// (segment, end) pairs whose parametric speed is capped below the
+    /// efficiency cut-off (energy objective only; see `energy_speed_cap`).
+    energy_caps: Vec<(usize, f64)>,
     /// The cost-to-go model: distance to the waypoint seen from the current
     /// end point, plus the guide's rest from there.
     to_go: ToGo,
@@ -625,6 +648,7 @@ pub struct Solver<'p, 'a> {
     chain: Chain,
     rule: Rule,
     stats: ScpStats,
+    receding: bool,
 }
 
 impl<'p, 'a> Solver<'p, 'a> {
@@ -634,7 +658,16 @@ impl<'p, 'a> Solver<'p, 'a> {
             chain: problem.chain(),
             rule: Rule::gauss_legendre(problem.settings.quadrature_nodes),
             stats: ScpStats::default(),
+            receding: false,
         }
+    }
+
+    /// The plan is one receding-horizon window, re-optimised by the next
+    /// one, so the real-time-iteration stop (`ScpSettings::early_accept_after`)
+    /// applies. Full-knowledge solves leave it off.
+    pub fn receding(mut self) -> Self {
+        self.receding = true;
+        self
     }
 
     fn limits(&self) -> (f64, f64, f64) {
@@ -721,6 +754,7 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mut curvature_dirs = Vec::new();
         let mut slowest = Vec::new();
         let mut energy = Vec::new();
+        let mut energy_caps = Vec::new();
         for (i, c) in curves.iter().enumerate() {
             let (len, g) = length_gradient(c);
             let model: f64 = self.rule.integrate(|t| c.derivative(t).norm());
@@ -764,6 +798,15 @@ impl<'p, 'a> Solver<'p, 'a> {
                     })
                     .collect();
                 energy.push(nodes);
+                // |B'| is convex in t, so its maximum over the segment is at
+                // an end: capping both ends caps the whole segment, exactly.
+                for t in [0.0, 1.0] {
+                    if i < p.scored(curves).len()
+                        && c.derivative(t).norm() > 0.75 * self.energy_speed_cap()
+                    {
+                        energy_caps.push((i, t));
+                    }
+                }
             }
         }
         Linearization {
@@ -776,6 +819,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             curvature_dirs,
             slowest,
             energy,
+            energy_caps,
             to_go: p.to_go(p.scored_end(curves)),
             loiter: self.loiter_model(curves, trust),
         }
@@ -896,6 +940,9 @@ impl<'p, 'a> Solver<'p, 'a> {
                 .fold(0.0, f64::max);
             viol += self.speed_violation_model(lin, i, curves, &lin_at);
         }
+        for &(i, t) in &lin.energy_caps {
+            viol += (curves[i].derivative(t).norm() - self.energy_speed_cap()).max(0.0);
+        }
         for h in &lin.hulls {
             viol += h.violation(curves);
         }
@@ -954,15 +1001,34 @@ impl<'p, 'a> Solver<'p, 'a> {
 
     /// The true merit: exact objective and exact nonlinear constraints, with
     /// obstacle pairs judged by the same half-plane rows the subproblem used.
-    fn true_merit(&self, lin: &Linearization, curves: &[QuadBezier]) -> f64 {
+    /// Also returns the violation part (unweighted).
+    fn true_merit(&self, lin: &Linearization, curves: &[QuadBezier]) -> (f64, f64) {
         let p = self.problem;
-        let (lmin, lmax, r_turn) = self.limits();
-        let mu = p.settings.penalty;
         let mut f = p.exact_objective(curves);
         if p.cost.objective == Objective::Time {
             f += p.time_length_weight()
                 * p.scored(curves).iter().map(|c| c.arc_length()).sum::<f64>();
         }
+        let loiter = lin.loiter.as_ref().map_or(0.0, |l| {
+            p.scored(curves)
+                .last()
+                .and_then(|last| loiter_centre(last, l.side, l.radius))
+                .map_or(0.0, |c| loiter_intrusion(p.obstacles, c, l.radius))
+                * p.settings.loiter_weight
+        });
+        let violation = self.violation(lin, curves);
+        (
+            f / self.objective_scale() + p.settings.penalty * violation + loiter,
+            violation,
+        )
+    }
+
+    /// Constraint violation as the merit prices it: exact limits, obstacle
+    /// pairs by the subproblem's half-plane rows plus exact clearance for
+    /// the pairs screened out.
+    fn violation(&self, lin: &Linearization, curves: &[QuadBezier]) -> f64 {
+        let p = self.problem;
+        let (lmin, lmax, r_turn) = self.limits();
         let mut viol = 0.0;
         let dt = p.limits.segment_time;
         for (i, c) in curves.iter().enumerate() {
@@ -988,19 +1054,20 @@ impl<'p, 'a> Solver<'p, 'a> {
         for h in &lin.hulls {
             viol += h.violation(curves);
         }
-        viol += self.screened_out_violation(lin, curves);
-        let loiter = lin.loiter.as_ref().map_or(0.0, |l| {
-            p.scored(curves)
-                .last()
-                .and_then(|last| loiter_centre(last, l.side, l.radius))
-                .map_or(0.0, |c| loiter_intrusion(p.obstacles, c, l.radius))
-                * p.settings.loiter_weight
-        });
-        f / self.objective_scale() + mu * viol + loiter
+        viol + self.screened_out_violation(lin, curves)
     }
 
     fn objective_scale(&self) -> f64 {
         self.problem.objective_scale()
+    }
+
+    /// Parametric speed |B'| just below the propulsive efficiency's cut-off,
+    /// where the energy per metre grows without bound. The quadrature nodes
+    /// of the energy model are interior, so without this an end of a segment
+    /// can cross the cut-off unseen (measured: 21 m/s, 5e5 J, on a last
+    /// segment).
+    fn energy_speed_cap(&self) -> f64 {
+        0.99 * crate::aircraft::Aircraft::EFFICIENCY_CUTOFF_SPEED * self.problem.limits.segment_time
     }
 
     /// Assemble and solve the convex subproblem; returns the new z.
@@ -1120,6 +1187,13 @@ impl<'p, 'a> Solver<'p, 'a> {
                     );
                 }
             }
+        }
+        for &(i, t) in &lin.energy_caps {
+            let d = self.chain.combo(i, derivative_weights(t));
+            let sl = slack();
+            slacks.push(sl);
+            let [rx, ry] = point_rows(&d, 1.0);
+            rows.soc(vec![(vec![(sl, -1.0)], self.energy_speed_cap()), rx, ry]);
         }
         // Obstacle half-planes. A pair the iterate already satisfies stays
         // satisfied (the iterate itself is a feasible point of the
@@ -1241,6 +1315,12 @@ impl<'p, 'a> Solver<'p, 'a> {
             .tol_gap_abs(1e-6)
             .tol_gap_rel(1e-6)
             .tol_feas(1e-7)
+            // The data is already in metres and unit weights, and the KKT
+            // systems are tiny: equilibration and iterative refinement cost
+            // about 40% of each solve and changed neither the IPM iteration
+            // count nor any arrival in measurement.
+            .equilibrate_enable(false)
+            .iterative_refinement_enable(false)
             .build()
             .ok()?;
         self.stats.solves += 1;
@@ -1274,6 +1354,8 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mut z = z0;
         let mut curves = p.curves(&z);
         let mut trust = s.initial_trust_radius;
+        let mut accepted = 0;
+        let mut violations: Vec<f64> = Vec::new();
         for _ in 0..s.max_iterations {
             if deadline.is_some_and(|d| Instant::now() >= d) {
                 break;
@@ -1295,7 +1377,8 @@ impl<'p, 'a> Solver<'p, 'a> {
             if predicted <= s.tolerance * 1e-3 {
                 break;
             }
-            let actual = self.true_merit(&lin, &curves) - self.true_merit(&lin, &new_curves);
+            let (merit_new, violation_new) = self.true_merit(&lin, &new_curves);
+            let actual = self.true_merit(&lin, &curves).0 - merit_new;
             let ratio = actual / predicted;
             let step = z
                 .iter()
@@ -1311,6 +1394,26 @@ impl<'p, 'a> Solver<'p, 'a> {
                     trust *= 0.5;
                 }
                 if predicted < s.tolerance {
+                    break;
+                }
+                accepted += 1;
+                violations.push(violation_new);
+                if s.stall_steps > 0 && violations.len() > s.stall_steps {
+                    let now = violations[violations.len() - 1];
+                    let before = violations[violations.len() - 1 - s.stall_steps];
+                    if now > 1e-6 && now > 0.5 * before {
+                        break;
+                    }
+                }
+                // An arriving window has no next window to carry on the
+                // optimisation, and is small: it runs to convergence.
+                if self.receding
+                    && s.early_accept_after > 0
+                    && !p.terminal
+                    && accepted >= s.early_accept_after
+                    && predicted < s.early_tolerance
+                    && p.verify(&curves).violations.is_empty()
+                {
                     break;
                 }
             } else {
