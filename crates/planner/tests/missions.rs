@@ -366,3 +366,61 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn energy_missions_never_fly_past_the_efficiency_cut_off() {
+    // The paper's η(V) reaches zero at 20 m/s, where the energy per metre
+    // has no bound. Paper field 77 once arrived through a last segment
+    // peaking at 21 m/s (5e5 J); every energy mission here stays below the
+    // cut-off at every point, sampled densely and independently of the
+    // planner, and its energy stays within twice the ideal cruise cost.
+    for seed in [77, 166, 1, 2] {
+        let mut s = Scenario::paper_random(seed);
+        s.objective = Objective::Energy;
+        let result = plan_mission(&s.mission(), None).expect("a valid scenario");
+        for (i, seg) in result.segments.iter().enumerate() {
+            let peak = (0..=400)
+                .map(|k| seg.curve.derivative(k as f64 / 400.0).norm() / seg.duration)
+                .fold(0.0, f64::max);
+            assert!(peak < 20.0, "seed {seed} segment {i}: {peak} m/s");
+        }
+        if result.reached_goal() {
+            let ideal = result.metrics.length * s.aircraft.optimal_cruise().1;
+            assert!(
+                result.metrics.energy < 2.0 * ideal,
+                "seed {seed}: {} J for {} m",
+                result.metrics.energy,
+                result.metrics.length
+            );
+        }
+    }
+}
+
+#[test]
+fn real_time_iteration_solves_less_and_stays_safe() {
+    // A receding window may stop at its first settled, exactly feasible
+    // iterate, since the next window carries the optimisation on. On the
+    // same fields that takes fewer subproblems than running every window to
+    // convergence, and both missions pass the dense verifier.
+    for seed in [3, 4] {
+        let mut s = Scenario::paper_random(seed);
+        s.objective = Objective::Length;
+        let early = s.mission();
+        let mut converged = s.mission();
+        converged.config.scp.early_accept_after = 0;
+        let mut solves = Vec::new();
+        for mission in [early, converged] {
+            let result = plan_mission(&mission, None).expect("a valid scenario");
+            let short_last = result
+                .segments
+                .last()
+                .is_some_and(|seg| seg.length() < s.limits.min_length);
+            let report =
+                common::verify(&result.segments, &all_obstacles(&s), &s.limits, short_last);
+            assert!(report.violations.is_empty(), "{:?}", report.violations);
+            assert!(result.reached_goal(), "seed {seed}: {:?}", result.status);
+            solves.push(result.windows.iter().map(|w| w.stats.solves).sum::<usize>());
+        }
+        assert!(solves[0] < solves[1], "seed {seed}: {solves:?}");
+    }
+}
