@@ -551,6 +551,30 @@ pub static WINDOW_GUIDES: GuideCache = GuideCache::new(16, 2000);
 /// the obstacles in view; when no start yields such a plan the answer is
 /// `PlanError::Infeasible`, never a path that breaks a limit.
 pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
+    plan_window_accounted(req).map_err(|failure| failure.error)
+}
+
+/// A window that found no plan, with the work it spent looking, so that a
+/// mission's per-window statistics count failed windows too.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowFailure {
+    pub error: PlanError,
+    pub stats: ScpStats,
+    pub starts_tried: usize,
+}
+
+impl From<PlanError> for WindowFailure {
+    fn from(error: PlanError) -> Self {
+        WindowFailure {
+            error,
+            stats: ScpStats::default(),
+            starts_tried: 0,
+        }
+    }
+}
+
+/// `plan_window`, keeping the effort of a failed search.
+pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFailure> {
     let began = Instant::now();
     let config = req.config;
     config.validate()?;
@@ -558,15 +582,12 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
     require_finite_point("goal", &req.goal)?;
     req.field.validate()?;
     if let Some(id) = req.field.covering(req.state.position, req.state.time) {
-        return Err(invalid(
-            "state.position",
-            format!("lies inside {}", id.field()),
-        ));
+        return Err(invalid("state.position", format!("lies inside {}", id.field())).into());
     }
     if let Some(id) = req.field.covering(req.goal, req.state.time) {
         if req.field.obstacles[req.field.ids.iter().position(|x| *x == id).unwrap_or(0)].is_static()
         {
-            return Err(invalid("goal", format!("lies inside {}", id.field())));
+            return Err(invalid("goal", format!("lies inside {}", id.field())).into());
         }
     }
     let limits = config.limits;
@@ -739,11 +760,16 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
                 view.len()
             )
         };
-        return if deadline_reached {
-            Err(PlanError::Solver { reason })
+        let error = if deadline_reached {
+            PlanError::Solver { reason }
         } else {
-            Err(PlanError::Infeasible { reason })
+            PlanError::Infeasible { reason }
         };
+        return Err(WindowFailure {
+            error,
+            stats,
+            starts_tried: reports.len(),
+        });
     };
     let mut segments: Vec<Segment> = best
         .curves

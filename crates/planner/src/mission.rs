@@ -6,7 +6,8 @@ use crate::check::{check_chain, Tolerance};
 use crate::error::{invalid, require_finite_point};
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::{
-    plan_window, PlannerConfig, Segment, StartKind, State, WindowPlan, WindowRequest,
+    plan_window_accounted, PlannerConfig, Segment, StartKind, State, WindowFailure, WindowPlan,
+    WindowRequest,
 };
 use crate::objectives::{segment_energy, Objective};
 use crate::obstacles::ObstacleField;
@@ -168,20 +169,39 @@ impl Mission {
     }
 }
 
+/// The search effort of a window's failed attempts.
+#[derive(Debug, Clone, Copy, Default)]
+struct Effort {
+    stats: ScpStats,
+    starts_tried: usize,
+}
+
+impl Effort {
+    fn add(&mut self, failure: &WindowFailure) {
+        self.stats.absorb(&failure.stats);
+        self.starts_tried += failure.starts_tried;
+    }
+}
+
 fn report(
     index: usize,
     time: f64,
     outcome: WindowOutcome,
     plan: Option<&WindowPlan>,
+    spent: &Effort,
     reason: Option<String>,
     wall: f64,
 ) -> WindowReport {
+    let mut stats = spent.stats;
+    if let Some(p) = plan {
+        stats.absorb(&p.stats);
+    }
     WindowReport {
         index,
         time,
         outcome,
-        stats: plan.map(|p| p.stats).unwrap_or_default(),
-        starts_tried: plan.map(|p| p.starts.len()).unwrap_or(0),
+        stats,
+        starts_tried: spent.starts_tried + plan.map(|p| p.starts.len()).unwrap_or(0),
         starts_feasible: plan
             .map(|p| p.starts.iter().filter(|s| s.feasible).count())
             .unwrap_or(0),
@@ -377,18 +397,25 @@ pub fn plan_mission(
                 verdict.is_feasible().then(|| p[1..].to_vec())
             })
         };
-        let mut planned = plan_window(&req);
+        let mut planned = plan_window_accounted(&req);
         let mut fallback = None;
-        if planned.is_err() {
+        // The work of a failed attempt still counts in the window's stats.
+        let mut spent = Effort::default();
+        if let Err(failure) = &planned {
+            spent.add(failure);
             fallback = fly_on();
             if fallback.is_none() && config.viability_tail > 0 {
                 // Nothing left to fly on: a plan without the tail beats none.
-                planned = plan_window(&WindowRequest {
+                planned = plan_window_accounted(&WindowRequest {
                     warm_start: None,
                     ..req
                 });
+                if let Err(failure) = &planned {
+                    spent.add(failure);
+                }
             }
         }
+        let planned = planned.map_err(|failure| failure.error);
         let (segment, arrived) = match planned {
             Ok(plan) => {
                 let seg = plan.segments[0];
@@ -398,6 +425,7 @@ pub fn plan_mission(
                     state.time,
                     WindowOutcome::Planned,
                     Some(&plan),
+                    &spent,
                     None,
                     plan.wall_time_ms,
                 ));
@@ -416,6 +444,7 @@ pub fn plan_mission(
                             state.time,
                             WindowOutcome::FlewPreviousPlan,
                             None,
+                            &spent,
                             Some(err.to_string()),
                             wall,
                         ));
@@ -431,6 +460,7 @@ pub fn plan_mission(
                             state.time,
                             WindowOutcome::Failed,
                             None,
+                            &spent,
                             Some(err.to_string()),
                             wall,
                         ));

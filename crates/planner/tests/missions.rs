@@ -302,6 +302,22 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         plan_window(&req),
         Err(PlanError::Infeasible { .. })
     ));
+    // As a mission, the failed window is reported with the search it spent
+    // (its solves used to read 0).
+    let mission = planner::mission::Mission {
+        start: Vec2::zeros(),
+        goal: Vec2::new(100.0, 100.0),
+        start_velocity: Some(Vec2::new(12.0, 0.0)),
+        field,
+        config,
+        max_steps: None,
+    };
+    let result = plan_mission(&mission, None).expect("a valid mission");
+    assert_eq!(result.status, MissionStatus::NoFeasiblePlan);
+    let window = &result.windows[0];
+    assert!(result.segments.is_empty());
+    assert!(window.stats.solves > 0 && window.stats.iterations > 0);
+    assert!(window.starts_tried >= 3, "{} starts", window.starts_tried);
 }
 
 /// Static circles (x, y, r) and moving ones (x, y, r, vx, vy).
