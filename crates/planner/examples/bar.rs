@@ -38,6 +38,9 @@ fn tune(scp: &mut planner::scp::ScpSettings) {
     if let Some(v) = get("BAR_ETOL") {
         scp.early_tolerance = v;
     }
+    if let Some(v) = get("BAR_LMARGIN") {
+        scp.length_margin = v;
+    }
     if let Some(v) = get("BAR_EARLY") {
         scp.early_accept_after = v as usize;
     }
