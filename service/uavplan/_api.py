@@ -108,6 +108,22 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _json_default(value: Any) -> Any:
+    """What ``json`` cannot encode itself: dataclasses, numpy arrays and scalars, other mappings.
+
+    Lazily, during encoding: normalising a whole request up front with ``_plain`` cost
+    about 0.35 ms per 50-obstacle window, half as much as planning it."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {str(k): v for k, v in value.items()}
+    raise TypeError(f"values of type {type(value).__name__} are not accepted")
+
+
 def _obstacles(value: Any, kind: str) -> list[Any]:
     """Obstacles as dicts; an (n, 3) static or (n, 5) dynamic array works too."""
     if value is None:
@@ -120,12 +136,12 @@ def _obstacles(value: Any, kind: str) -> list[Any]:
         if width == 3:
             return [{"center": r[:2], "radius": r[2]} for r in rows]
         return [{"center": r[:2], "radius": r[2], "velocity": r[3:]} for r in rows]
-    return _plain(list(value))
+    return list(value)
 
 
 def _json(doc: Any) -> str:
     try:
-        return json.dumps(doc, allow_nan=False)
+        return json.dumps(doc, allow_nan=False, default=_json_default)
     except ValueError as e:
         raise InvalidInputError("body", "numbers must be finite (no NaN or infinity)") from e
     except TypeError as e:
@@ -312,21 +328,21 @@ def plan_window(
     plan arrives) and are never flown. ``None`` takes the planner's default.
     """
     doc: dict[str, Any] = {
-        "state": _plain(state),
-        "goal": _plain(goal),
+        "state": state,
+        "goal": goal,
         "static_obstacles": _obstacles(static_obstacles, "static_obstacles"),
         "dynamic_obstacles": _obstacles(dynamic_obstacles, "dynamic_obstacles"),
         "objective": objective,
         "safety_margin": safety_margin,
     }
     if limits is not None:
-        doc["limits"] = _plain(limits)
+        doc["limits"] = limits
     if segments is not None:
         doc["segments"] = segments
     if field_of_view is not None:
         doc["field_of_view"] = field_of_view
     if aircraft is not None:
-        doc["aircraft"] = _plain(aircraft)
+        doc["aircraft"] = aircraft
     if start_policy is not None:
         doc["start_policy"] = start_policy
     if guidance is not None:
@@ -346,7 +362,7 @@ def plan_window(
 def _scenario(scenario: Mapping[str, Any]) -> str:
     if not isinstance(scenario, Mapping):
         raise InvalidInputError("scenario", "must be a mapping in the scenario-document format")
-    return _json(_plain(scenario))
+    return _json(scenario)
 
 
 def plan_mission(scenario: Mapping[str, Any], *, time_budget_ms: float | None = None) -> MissionResult:
