@@ -35,9 +35,27 @@ def window(
 ) -> dict[str, Any]:
     """A ``POST /plan`` body on paper field ``seed``: the mission's first window (heading free), or
     with ``state="mid"`` the window after four committed segments (position, velocity and time from a
-    planned mission), as a fleet in flight sends it."""
+    planned mission), or with ``state="warm"`` that window with the previous window's look-ahead and
+    tail as ``warm_start``, as a fleet in flight sends it."""
     doc = scenarios.paper_random(seed)
     st: dict[str, Any] = {"position": doc["start"], "time": 0.0}
+    warm: list[Any] | None = None
+    if state == "warm":
+        import uavplan
+
+        body = window(seed, policy, "mid", tail)
+        previous = uavplan.plan_window(
+            body["state"], body["goal"], body["static_obstacles"], objective="length", viability_tail=tail
+        ).to_dict()
+        flown = previous["segments"][0]
+        p1, p2 = (flown["control_points"][1], flown["control_points"][2])
+        dt = doc["limits"]["segment_time"]
+        st = {
+            "position": p2,
+            "velocity": [2.0 * (p2[0] - p1[0]) / dt, 2.0 * (p2[1] - p1[1]) / dt],
+            "time": flown["end_time"],
+        }
+        warm = [{"control_points": s["control_points"]} for s in previous["segments"][1:] + previous["tail"]]
     if state == "mid":
         import uavplan
 
@@ -52,6 +70,8 @@ def window(
         "static_obstacles": doc["static_obstacles"],
         "objective": "length",
     }
+    if warm is not None:
+        body["warm_start"] = warm
     if policy is not None:
         body["start_policy"] = policy
     if tail is not None:
@@ -175,7 +195,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", default=None, help="also write the results here")
     p.add_argument("--markdown", default=None, help="also write a markdown report here (e.g. docs/load.md)")
     p.add_argument("--policy", default=None, help="start_policy of the requests (default: the server's)")
-    p.add_argument("--state", choices=["start", "mid"], default="start", help="first or mid-mission windows")
+    p.add_argument(
+        "--state",
+        choices=["start", "mid", "warm"],
+        default="start",
+        help="first windows, mid-mission windows, or those with the previous plan as warm_start",
+    )
     p.add_argument("--tail", type=int, default=None, help="viability_tail of the requests")
     args = p.parse_args(argv)
 
