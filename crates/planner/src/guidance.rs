@@ -259,6 +259,45 @@ pub struct GuideMap {
     rim: Vec<Vec<(f64, f64)>>,
     /// The goal lies inside a circle: no guide exists.
     goal_covered: bool,
+    /// The straight edges and their end points, kept so that `extended` can
+    /// reuse them.
+    graph: TangentGraph,
+}
+
+/// Nodes of the tangent graph (node 0 is the goal, the others tangent points
+/// as (circle, angle)) and its straight edges; arcs follow from the nodes.
+#[derive(Debug, Clone)]
+struct TangentGraph {
+    nodes: Vec<(usize, f64)>,
+    straight: Vec<(usize, usize, f64)>,
+}
+
+impl Default for TangentGraph {
+    fn default() -> Self {
+        TangentGraph {
+            nodes: vec![(usize::MAX, 0.0)],
+            straight: Vec::new(),
+        }
+    }
+}
+
+impl TangentGraph {
+    fn add(&mut self, circle: usize, angle: f64) -> usize {
+        self.nodes.push((circle, angle));
+        self.nodes.len() - 1
+    }
+}
+
+/// The segment a→b enters the interior of disc `c` (by more than `TOUCH`).
+fn segment_enters(a: Vec2, b: Vec2, c: &Circle) -> bool {
+    let d = b - a;
+    let dd = d.dot(&d);
+    let t = if dd > 0.0 {
+        ((c.center - a).dot(&d) / dd).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + d * t - c.center).norm() < c.radius - TOUCH
 }
 
 impl GuideMap {
@@ -282,6 +321,7 @@ impl GuideMap {
             circles,
             grid,
             blocks,
+            graph: TangentGraph::default(),
         };
         map.goal_covered = map.covering(goal).is_some();
         if !map.goal_covered && !map.solve(deadline) {
@@ -314,7 +354,6 @@ impl GuideMap {
         let d = b - a;
         let len = d.norm();
         let n = (len / self.grid.cell).ceil().max(1.0) as usize;
-        let dd = len * len;
         let mut last: &[u32] = &[];
         for s in 0..=n {
             let cell = self.grid.at(a + d * (s as f64 / n as f64));
@@ -322,16 +361,11 @@ impl GuideMap {
                 continue;
             }
             last = cell;
-            for &k in cell {
-                let c = &self.circles[k as usize];
-                let t = if dd > 0.0 {
-                    ((c.center - a).dot(&d) / dd).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                if (a + d * t - c.center).norm() < c.radius - TOUCH {
-                    return false;
-                }
+            if cell
+                .iter()
+                .any(|&k| segment_enters(a, b, &self.circles[k as usize]))
+            {
+                return false;
             }
         }
         true
@@ -339,59 +373,136 @@ impl GuideMap {
 
     /// Builds the tangent graph and the distances; false if `deadline` passed.
     fn solve(&mut self, deadline: Option<Instant>) -> bool {
-        // Node 0 is the goal; the others are tangent points (circle, angle).
-        let mut nodes: Vec<(usize, f64)> = vec![(usize::MAX, 0.0)];
-        let mut edges: Vec<(usize, usize, f64)> = Vec::new();
-        let add = |nodes: &mut Vec<(usize, f64)>, c: usize, a: f64| {
-            nodes.push((c, a));
-            nodes.len() - 1
-        };
-        let circles = self.circles.clone();
-        for (i, c) in circles.iter().enumerate() {
-            if let Some(angles) = point_tangents(self.goal, c) {
-                for a in angles {
-                    let t = on_circle(c, a);
-                    if self.segment_clear(self.goal, t) {
-                        let k = add(&mut nodes, i, a);
-                        edges.push((0, k, (t - self.goal).norm()));
-                    }
-                }
-            }
+        let mut graph = TangentGraph::default();
+        for i in 0..self.circles.len() {
+            self.goal_edges(i, &mut graph);
         }
-        for i in 0..circles.len() {
+        for i in 0..self.circles.len() {
             if deadline.is_some_and(|d| Instant::now() >= d) {
                 return false;
             }
-            let ci = circles[i];
-            for (j, cj) in circles.iter().enumerate().skip(i + 1) {
-                let v = cj.center - ci.center;
-                let d = v.norm();
-                if d <= (ci.radius - cj.radius).abs() {
-                    continue;
-                }
-                let phi = v.y.atan2(v.x);
-                let outer = ((ci.radius - cj.radius) / d).clamp(-1.0, 1.0).acos();
-                let mut pairs = vec![(phi + outer, phi + outer), (phi - outer, phi - outer)];
-                if d > ci.radius + cj.radius {
-                    let inner = ((ci.radius + cj.radius) / d).acos();
-                    pairs.push((phi + inner, phi + inner + PI));
-                    pairs.push((phi - inner, phi - inner + PI));
-                }
-                for (ai, aj) in pairs {
-                    let (ai, aj) = (ai.rem_euclid(TAU), aj.rem_euclid(TAU));
-                    let (pi, pj) = (on_circle(&ci, ai), on_circle(cj, aj));
-                    if self.segment_clear(pi, pj) {
-                        let u = add(&mut nodes, i, ai);
-                        let w = add(&mut nodes, j, aj);
-                        edges.push((u, w, (pj - pi).norm()));
-                    }
+            for j in i + 1..self.circles.len() {
+                self.pair_edges(i, j, &mut graph);
+            }
+        }
+        self.finish(graph);
+        true
+    }
+
+    /// The same map with `added` circles as well, reusing this one's straight
+    /// edges: only those the new circles block are dropped, and only edges
+    /// touching a new circle are tested, so a few circles joining a
+    /// remembered map cost a fraction of a rebuild. `None` if `deadline`
+    /// passed. Equal to `build` on all the circles (tested).
+    pub fn extended(&self, added: Vec<Circle>, deadline: Option<Instant>) -> Option<GuideMap> {
+        let added: Vec<Circle> = added.into_iter().filter(|c| c.radius > 0.0).collect();
+        if self.goal_covered {
+            let mut all = self.circles.clone();
+            all.extend(added);
+            return GuideMap::build(self.goal, all, deadline);
+        }
+        let old = self.circles.len();
+        let mut circles = self.circles.clone();
+        circles.extend(added.iter().copied());
+        let grid = Grid::new(&circles);
+        let blocks = (0..circles.len())
+            .map(|i| blocked_intervals(&circles, i))
+            .collect();
+        let mut map = GuideMap {
+            goal: self.goal,
+            goal_covered: false,
+            rim: vec![Vec::new(); circles.len()],
+            circles,
+            grid,
+            blocks,
+            graph: TangentGraph::default(),
+        };
+        map.goal_covered = map.covering(map.goal).is_some();
+        if map.goal_covered {
+            return Some(map);
+        }
+        let mut graph = TangentGraph {
+            nodes: self.graph.nodes.clone(),
+            straight: Vec::with_capacity(self.graph.straight.len()),
+        };
+        for &(u, v, w) in &self.graph.straight {
+            let (a, b) = (map.node_point(&graph, u), map.node_point(&graph, v));
+            if added.iter().all(|c| !segment_enters(a, b, c)) {
+                graph.straight.push((u, v, w));
+            }
+        }
+        for i in old..map.circles.len() {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                return None;
+            }
+            map.goal_edges(i, &mut graph);
+            for j in 0..i {
+                map.pair_edges(j, i, &mut graph);
+            }
+        }
+        map.finish(graph);
+        Some(map)
+    }
+
+    /// Where node `k` of `graph` lies: the goal, or a tangent point.
+    fn node_point(&self, graph: &TangentGraph, k: usize) -> Vec2 {
+        if k == 0 {
+            return self.goal;
+        }
+        let (c, a) = graph.nodes[k];
+        on_circle(&self.circles[c], a)
+    }
+
+    /// The goal's tangents to circle `i` that no disc blocks.
+    fn goal_edges(&self, i: usize, graph: &mut TangentGraph) {
+        let c = &self.circles[i];
+        if let Some(angles) = point_tangents(self.goal, c) {
+            for a in angles {
+                let t = on_circle(c, a);
+                if self.segment_clear(self.goal, t) {
+                    let k = graph.add(i, a);
+                    graph.straight.push((0, k, (t - self.goal).norm()));
                 }
             }
         }
+    }
+
+    /// The bitangents of circles `i` and `j` that no disc blocks.
+    fn pair_edges(&self, i: usize, j: usize, graph: &mut TangentGraph) {
+        let (ci, cj) = (self.circles[i], self.circles[j]);
+        let v = cj.center - ci.center;
+        let d = v.norm();
+        if d <= (ci.radius - cj.radius).abs() {
+            return;
+        }
+        let phi = v.y.atan2(v.x);
+        let outer = ((ci.radius - cj.radius) / d).clamp(-1.0, 1.0).acos();
+        let mut pairs = vec![(phi + outer, phi + outer), (phi - outer, phi - outer)];
+        if d > ci.radius + cj.radius {
+            let inner = ((ci.radius + cj.radius) / d).acos();
+            pairs.push((phi + inner, phi + inner + PI));
+            pairs.push((phi - inner, phi - inner + PI));
+        }
+        for (ai, aj) in pairs {
+            let (ai, aj) = (ai.rem_euclid(TAU), aj.rem_euclid(TAU));
+            let (pi, pj) = (on_circle(&ci, ai), on_circle(&cj, aj));
+            if self.segment_clear(pi, pj) {
+                let u = graph.add(i, ai);
+                let w = graph.add(j, aj);
+                graph.straight.push((u, w, (pj - pi).norm()));
+            }
+        }
+    }
+
+    /// Arcs between neighbouring tangent points, Dijkstra from the goal, and
+    /// each circle's reachable tangent points with their distances.
+    fn finish(&mut self, graph: TangentGraph) {
+        let circles = &self.circles;
         let mut by_circle: Vec<Vec<(f64, usize)>> = vec![Vec::new(); circles.len()];
-        for (k, &(c, a)) in nodes.iter().enumerate().skip(1) {
+        for (k, &(c, a)) in graph.nodes.iter().enumerate().skip(1) {
             by_circle[c].push((a, k));
         }
+        let mut edges = graph.straight.clone();
         for (c, items) in by_circle.iter_mut().enumerate() {
             items.sort_by(|x, y| x.0.total_cmp(&y.0));
             let m = items.len();
@@ -410,12 +521,12 @@ impl GuideMap {
                 }
             }
         }
-        let mut adjacency: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nodes.len()];
+        let mut adjacency: Vec<Vec<(usize, f64)>> = vec![Vec::new(); graph.nodes.len()];
         for &(u, v, w) in &edges {
             adjacency[u].push((v, w));
             adjacency[v].push((u, w));
         }
-        let mut dist = vec![f64::INFINITY; nodes.len()];
+        let mut dist = vec![f64::INFINITY; graph.nodes.len()];
         dist[0] = 0.0;
         let mut heap = BinaryHeap::from([Queued(0.0, 0)]);
         while let Some(Queued(du, u)) = heap.pop() {
@@ -430,6 +541,7 @@ impl GuideMap {
             }
         }
         for (items, rim) in by_circle.iter().zip(self.rim.iter_mut()) {
+            rim.clear();
             rim.extend(
                 items
                     .iter()
@@ -437,7 +549,7 @@ impl GuideMap {
                     .map(|&(a, k)| (a, dist[k])),
             );
         }
-        true
+        self.graph = graph;
     }
 
     /// Distance to go from tangent point `a` on circle `c`, leaving along the
@@ -621,6 +733,40 @@ mod tests {
         Circle {
             center: Vec2::new(x, y),
             radius: r,
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn an_extended_map_answers_as_a_fresh_build(
+            first in proptest::collection::vec((5.0..95.0f64, 5.0..95.0f64, 2.0..7.0f64), 0..25),
+            added in proptest::collection::vec((5.0..95.0f64, 5.0..95.0f64, 2.0..7.0f64), 1..6),
+            queries in proptest::collection::vec((0.0..100.0f64, 0.0..100.0f64), 12),
+        ) {
+            // A remembered map grows a few circles at a time; extending the
+            // old guide must give exactly the distances and waypoints of
+            // building the whole map again.
+            let goal = Vec2::new(100.0, 100.0);
+            let to_circles = |v: &[(f64, f64, f64)]| -> Vec<Circle> {
+                v.iter().map(|&(x, y, r)| circle(x, y, r)).collect()
+            };
+            let old = GuideMap::new(goal, to_circles(&first));
+            let grown = old.extended(to_circles(&added), None).expect("no deadline");
+            let mut all = to_circles(&first);
+            all.extend(to_circles(&added));
+            let fresh = GuideMap::new(goal, all);
+            for &(x, y) in &queries {
+                let p = Vec2::new(x, y);
+                match (grown.cost_to_go(p), fresh.cost_to_go(p)) {
+                    (Some(a), Some(b)) => {
+                        let (da, db) = (a.distance_from(p), b.distance_from(p));
+                        prop_assert!((da - db).abs() < 1e-9, "{da} vs {db} at {p:?}");
+                    }
+                    (None, None) => {}
+                    (a, b) => prop_assert!(false, "{a:?} vs {b:?} at {p:?}"),
+                }
+            }
         }
     }
 

@@ -289,9 +289,29 @@ impl<'m> MapMemory<'m> {
             })
             .chain(self.excluded.iter().copied())
             .collect();
-        // Out of time, the old guide stays: the mission loop stops at its
-        // next deadline check anyway.
-        if let Some(guide) = GuideMap::build(self.mission.goal, remembered, self.deadline) {
+        // The map only grows, so the guide is extended by what is new rather
+        // than built again. Out of time, the old guide stays: the mission
+        // loop stops at its next deadline check anyway.
+        let rebuilt = match &self.guide {
+            Some(guide) => {
+                let key = |c: &Circle| {
+                    [
+                        c.center.x.to_bits(),
+                        c.center.y.to_bits(),
+                        c.radius.to_bits(),
+                    ]
+                };
+                let known: std::collections::HashSet<[u64; 3]> =
+                    guide.circles().iter().map(key).collect();
+                let added = remembered
+                    .into_iter()
+                    .filter(|c| !known.contains(&key(c)))
+                    .collect();
+                guide.extended(added, self.deadline)
+            }
+            None => GuideMap::build(self.mission.goal, remembered, self.deadline),
+        };
+        if let Some(guide) = rebuilt {
             self.guide = Some(guide);
         }
     }
