@@ -309,6 +309,16 @@ impl GuideMap {
     /// quadratic in the circles (about 0.4 s for 1,000 and 9 s for 5,000 on
     /// the benchmark machine), so a request's time budget must bound it.
     pub fn build(goal: Vec2, circles: Vec<Circle>, deadline: Option<Instant>) -> Option<GuideMap> {
+        let mut map = Self::unsolved(goal, circles);
+        if !map.goal_covered && !map.solve(deadline) {
+            return None;
+        }
+        Some(map)
+    }
+
+    /// The map's geometry (grid, covered arcs, whether the goal is covered)
+    /// without its graph.
+    fn unsolved(goal: Vec2, circles: Vec<Circle>) -> GuideMap {
         let circles: Vec<Circle> = circles.into_iter().filter(|c| c.radius > 0.0).collect();
         let grid = Grid::new(&circles);
         let blocks = (0..circles.len())
@@ -324,10 +334,7 @@ impl GuideMap {
             graph: TangentGraph::default(),
         };
         map.goal_covered = map.covering(goal).is_some();
-        if !map.goal_covered && !map.solve(deadline) {
-            return None;
-        }
-        Some(map)
+        map
     }
 
     pub fn goal(&self) -> Vec2 {
@@ -404,20 +411,7 @@ impl GuideMap {
         let old = self.circles.len();
         let mut circles = self.circles.clone();
         circles.extend(added.iter().copied());
-        let grid = Grid::new(&circles);
-        let blocks = (0..circles.len())
-            .map(|i| blocked_intervals(&circles, i))
-            .collect();
-        let mut map = GuideMap {
-            goal: self.goal,
-            goal_covered: false,
-            rim: vec![Vec::new(); circles.len()],
-            circles,
-            grid,
-            blocks,
-            graph: TangentGraph::default(),
-        };
-        map.goal_covered = map.covering(map.goal).is_some();
+        let mut map = Self::unsolved(self.goal, circles);
         if map.goal_covered {
             return Some(map);
         }
