@@ -261,6 +261,11 @@ def test_mission_without_a_way_out_reports_no_feasible_plan(client: TestClient) 
     assert r.status_code == 200
     doc = r.json()
     assert doc["status"] == "no_feasible_plan" and not doc["reached_goal"] and doc["reason"]
+    # The failed window reports the search it spent and what it saw.
+    (failed,) = doc["windows"]
+    assert failed["outcome"] == "failed" and failed["reason"]
+    assert failed["solves"] > 0 and failed["scp_iterations"] > 0
+    assert failed["starts_tried"] >= 3 and failed["obstacles_in_view"] == len(RING)
 
 
 def _check_samples_on_segments(

@@ -561,6 +561,7 @@ pub struct WindowFailure {
     pub error: PlanError,
     pub stats: ScpStats,
     pub starts_tried: usize,
+    pub obstacles_in_view: usize,
 }
 
 impl From<PlanError> for WindowFailure {
@@ -569,6 +570,7 @@ impl From<PlanError> for WindowFailure {
             error,
             stats: ScpStats::default(),
             starts_tried: 0,
+            obstacles_in_view: 0,
         }
     }
 }
@@ -769,6 +771,7 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
             error,
             stats,
             starts_tried: reports.len(),
+            obstacles_in_view: view.len(),
         });
     };
     let mut segments: Vec<Segment> = best

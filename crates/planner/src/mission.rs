@@ -174,12 +174,14 @@ impl Mission {
 struct Effort {
     stats: ScpStats,
     starts_tried: usize,
+    obstacles_in_view: usize,
 }
 
 impl Effort {
     fn add(&mut self, failure: &WindowFailure) {
         self.stats.absorb(&failure.stats);
         self.starts_tried += failure.starts_tried;
+        self.obstacles_in_view = self.obstacles_in_view.max(failure.obstacles_in_view);
     }
 }
 
@@ -207,7 +209,7 @@ fn report(
             .unwrap_or(0),
         winning_start: plan.map(|p| p.winning_start),
         room_to_hold: plan.map(|p| p.room_to_hold),
-        obstacles_in_view: plan.map(|p| p.obstacles_in_view).unwrap_or(0),
+        obstacles_in_view: plan.map_or(spent.obstacles_in_view, |p| p.obstacles_in_view),
         wall_time_ms: wall,
         reason,
     }

@@ -318,6 +318,7 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
     assert!(result.segments.is_empty());
     assert!(window.stats.solves > 0 && window.stats.iterations > 0);
     assert!(window.starts_tried >= 3, "{} starts", window.starts_tried);
+    assert_eq!(window.obstacles_in_view, ring.len());
 }
 
 /// Static circles (x, y, r) and moving ones (x, y, r, vx, vy).
