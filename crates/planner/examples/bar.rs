@@ -1,5 +1,7 @@
 //! The bar on the paper's random fields: arrival rate, exact
 //! violations, per-window latency (median, p99) and mission time (median).
+//! Knobs: see examples/common/knobs.rs; BAR_HOLD=0 turns the room-to-hold
+//! preference off and BAR_TAIL=n sets the viability tail.
 //! `cargo run --release --example bar -- [fields] [policy: paper|first] [m] [guidance: paper|shortest_path] [set: paper|dense|traps|dir/prefix-]`
 use planner::check::{check_chain, Tolerance};
 use planner::horizon::StartPolicy;
@@ -12,42 +14,9 @@ fn pct(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() as f64 - 1.0) * q).round() as usize]
 }
 
-/// Experiment knobs: BAR_TRUST, BAR_TRUST0, BAR_TOL, BAR_ITERS, BAR_LOITER override the
-/// SCP settings; BAR_HOLD=0 turns the room-to-hold preference off;
-/// BAR_TAIL=n sets the viability tail.
-fn tune(scp: &mut planner::scp::ScpSettings) {
-    let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    if let Some(v) = get("BAR_TRUST") {
-        scp.max_trust_radius = v;
-    }
-    if let Some(v) = get("BAR_TRUST0") {
-        scp.initial_trust_radius = v;
-    }
-    if let Some(v) = get("BAR_TOL") {
-        scp.tolerance = v;
-    }
-    if let Some(v) = get("BAR_LOITER") {
-        scp.loiter_weight = v;
-    }
-    if let Some(v) = get("BAR_NODES") {
-        scp.quadrature_nodes = v as usize;
-    }
-    if let Some(v) = get("BAR_STALL") {
-        scp.stall_steps = v as usize;
-    }
-    if let Some(v) = get("BAR_ETOL") {
-        scp.early_tolerance = v;
-    }
-    if let Some(v) = get("BAR_LMARGIN") {
-        scp.length_margin = v;
-    }
-    if let Some(v) = get("BAR_EARLY") {
-        scp.early_accept_after = v as usize;
-    }
-    if let Some(v) = get("BAR_ITERS") {
-        scp.max_iterations = v as usize;
-    }
-}
+#[path = "common/knobs.rs"]
+mod knobs;
+use knobs::tune;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

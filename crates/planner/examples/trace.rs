@@ -1,4 +1,7 @@
 //! Per-window trace of one field: `cargo run --release --example trace -- SEED|trapK|denseK [objective] [guidance] [first]`.
+#[path = "common/knobs.rs"]
+mod knobs;
+
 use planner::mission::plan_mission;
 use planner::scenario::Scenario;
 use planner::{Guidance, Objective};
@@ -32,16 +35,7 @@ fn main() {
         s.viability_tail = t;
     }
     let mut mission = s.mission();
-    let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    if let Some(v) = get("BAR_EARLY") {
-        mission.config.scp.early_accept_after = v as usize;
-    }
-    if let Some(v) = get("BAR_STALL") {
-        mission.config.scp.stall_steps = v as usize;
-    }
-    if let Some(v) = get("BAR_ETOL") {
-        mission.config.scp.early_tolerance = v;
-    }
+    knobs::tune(&mut mission.config.scp);
     let r = plan_mission(&mission, None).expect("valid scenario");
     if std::env::var("TRACE_ENERGY").is_ok() {
         for (i, seg) in r.segments.iter().enumerate() {

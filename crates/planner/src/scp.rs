@@ -1356,6 +1356,8 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mut trust = s.initial_trust_radius;
         let mut accepted = 0;
         let mut violations: Vec<f64> = Vec::new();
+        // The exact check of the iterate the early stop accepted, reused.
+        let mut settled = None;
         for _ in 0..s.max_iterations {
             if deadline.is_some_and(|d| Instant::now() >= d) {
                 break;
@@ -1412,9 +1414,12 @@ impl<'p, 'a> Solver<'p, 'a> {
                     && !p.terminal
                     && accepted >= s.early_accept_after
                     && predicted < s.early_tolerance
-                    && p.verify(&curves).violations.is_empty()
                 {
-                    break;
+                    let check = p.verify(&curves);
+                    if check.violations.is_empty() {
+                        settled = Some(check);
+                        break;
+                    }
                 }
             } else {
                 self.stats.rejected_steps += 1;
@@ -1424,7 +1429,7 @@ impl<'p, 'a> Solver<'p, 'a> {
                 break;
             }
         }
-        let verdict = p.verify(&curves);
+        let verdict = settled.unwrap_or_else(|| p.verify(&curves));
         ScpOutcome {
             objective: p.exact_objective(&curves),
             z,
