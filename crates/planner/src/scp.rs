@@ -69,6 +69,11 @@ pub struct ScpSettings {
     /// this (scaled merit units): a step that still had much to gain has
     /// not settled.
     pub early_tolerance: f64,
+    /// An iterate the exact check rejects, but whose violation (metres, as
+    /// the merit prices it) is below this, gets one polishing step inside a
+    /// trust region of `polish_trust` (see `Solver::polish`). Zero never.
+    pub polish_below: f64,
+    pub polish_trust: f64,
 }
 
 impl Default for ScpSettings {
@@ -91,6 +96,8 @@ impl Default for ScpSettings {
             early_accept_after: 1,
             stall_steps: 3,
             early_tolerance: 0.1,
+            polish_below: 1e-2,
+            polish_trust: 0.05,
         }
     }
 }
@@ -419,8 +426,8 @@ struct Linearization {
     length_tangent: Vec<(f64, Vec<f64>)>,
     /// (r·κ(z̄) − 1, gradient over z) per segment, at a few parameters.
     curvature: Vec<Vec<(f64, Vec<f64>)>>,
-    /// The direction ū of each segment's curvature restriction.
-    curvature_dirs: Vec<Option<Vec2>>,
+    /// Each segment's curvature restriction (none without a turn limit).
+    restrictions: Vec<Option<CurvatureRestriction>>,
     /// (min_t |B'|(z̄), gradient) per segment, for the instantaneous floor.
     slowest: Vec<Option<(f64, Vec<f64>)>>,
     /// Energy model per segment and node: (ū, s̄, h, h', H).
@@ -564,6 +571,7 @@ fn curvature_direction(c: &QuadBezier) -> (Vec2, f64) {
 /// The curvature bound the restriction certifies: since ū·w(t) is a convex
 /// combination of ū·a and ū·b, min_t |w(t)| ≥ ρ = min(ū·a, ū·b), so
 /// κ_max ≤ |a×b| / (2ρ³). Infinite when ρ ≤ 0.
+#[cfg(test)]
 fn restricted_curvature(c: &QuadBezier, u: Vec2) -> f64 {
     let (a, b) = c.legs();
     let rho = u.dot(&a).min(u.dot(&b));
@@ -573,29 +581,63 @@ fn restricted_curvature(c: &QuadBezier, u: Vec2) -> f64 {
     cross(&a, &b).abs() / (2.0 * rho.powi(3))
 }
 
-/// Rows of the curvature restriction r |a×b| ≤ 2ρ³ linearised at the
-/// current curve, dimensionless (divided by 2ρ̄³), one per sign of a×b and
-/// per leg. The cube is convex, so its tangent under-estimates it and that
-/// side is conservative; only the bilinear a×b is approximated.
-fn curvature_rows(c: &QuadBezier, r: f64, u: Vec2, rho: f64) -> Vec<(f64, [Vec2; 3])> {
-    let (a, b) = c.legs();
-    let scale = 0.5 * (a.norm() + b.norm());
-    let rho = rho.max(0.1 * scale).max(1e-6);
-    let cr = cross(&a, &b);
-    let k = r / (2.0 * rho.powi(3));
-    // ∂(a×b)/∂a = (b_y, −b_x), ∂(a×b)/∂b = (−a_y, a_x)
-    let dca = Vec2::new(b.y, -b.x);
-    let dcb = Vec2::new(-a.y, a.x);
-    let mut out = Vec::with_capacity(4);
-    for sign in [1.0, -1.0] {
-        for (leg, is_a) in [(a, true), (b, false)] {
-            let value = k * sign * cr - 3.0 * (u.dot(&leg) - rho) / rho - 1.0;
-            let ga = dca * (k * sign) - if is_a { u * (3.0 / rho) } else { Vec2::zeros() };
-            let gb = dcb * (k * sign) - if is_a { Vec2::zeros() } else { u * (3.0 / rho) };
-            out.push((value, [-ga, ga - gb, gb]));
+/// The curvature restriction of one segment as linearised at an iterate:
+/// the direction ū, and the ρ̄ about which ρ³ is linearised (the iterate's
+/// own ρ, kept away from zero at a hairpin).
+#[derive(Debug, Clone, Copy)]
+struct CurvatureRestriction {
+    u: Vec2,
+    rho: f64,
+}
+
+impl CurvatureRestriction {
+    fn at(c: &QuadBezier) -> Self {
+        let (u, rho) = curvature_direction(c);
+        let (a, b) = c.legs();
+        let scale = 0.5 * (a.norm() + b.norm());
+        CurvatureRestriction {
+            u,
+            rho: rho.max(0.1 * scale).max(1e-6),
         }
     }
-    out
+
+    /// r|a×b|/(2ρ̄³) − (1 + 3(ρ − ρ̄)/ρ̄), with ρ = min(ū·a, ū·b): the
+    /// function whose rows (`rows`) linearise only the bilinear a×b. The
+    /// tangent of the convex cube under-estimates ρ³/ρ̄³, so a curve where
+    /// this is ≤ 0 has r|a×b| ≤ 2ρ³, curvature at most 1/r. The merit
+    /// prices this, not the restricted curvature r|a×b|/(2ρ³) − 1 itself:
+    /// the two agree at the iterate (unless ρ̄ was kept from zero), but
+    /// their gradients differ away from the limit (by 3(rκ − 1)∇ρ/ρ̄),
+    /// and with the curvature in the merit a hairpin's steps were all
+    /// rejected, predicted decrease against actual increase, until the
+    /// trust region collapsed (measured: ratio −4.8 at every radius).
+    fn excess(&self, c: &QuadBezier, r: f64) -> f64 {
+        let (a, b) = c.legs();
+        let rho = self.u.dot(&a).min(self.u.dot(&b));
+        r * cross(&a, &b).abs() / (2.0 * self.rho.powi(3)) - 1.0 - 3.0 * (rho - self.rho) / self.rho
+    }
+
+    /// The rows of `excess`, linearised at `c`, dimensionless, one per sign
+    /// of a×b and per leg (the ρ of `excess` is the lesser leg's).
+    fn rows(&self, c: &QuadBezier, r: f64) -> Vec<(f64, [Vec2; 3])> {
+        let (a, b) = c.legs();
+        let (u, rho) = (self.u, self.rho);
+        let cr = cross(&a, &b);
+        let k = r / (2.0 * rho.powi(3));
+        // ∂(a×b)/∂a = (b_y, −b_x), ∂(a×b)/∂b = (−a_y, a_x)
+        let dca = Vec2::new(b.y, -b.x);
+        let dcb = Vec2::new(-a.y, a.x);
+        let mut out = Vec::with_capacity(4);
+        for sign in [1.0, -1.0] {
+            for (leg, is_a) in [(a, true), (b, false)] {
+                let value = k * sign * cr - 3.0 * (u.dot(&leg) - rho) / rho - 1.0;
+                let ga = dca * (k * sign) - if is_a { u * (3.0 / rho) } else { Vec2::zeros() };
+                let gb = dcb * (k * sign) - if is_a { Vec2::zeros() } else { u * (3.0 / rho) };
+                out.push((value, [-ga, ga - gb, gb]));
+            }
+        }
+        out
+    }
 }
 
 impl Chain {
@@ -751,7 +793,7 @@ impl<'p, 'a> Solver<'p, 'a> {
         let mut length_correction = Vec::new();
         let mut length_tangent = Vec::new();
         let mut curvature = Vec::new();
-        let mut curvature_dirs = Vec::new();
+        let mut restrictions = Vec::new();
         let mut slowest = Vec::new();
         let mut energy = Vec::new();
         let mut energy_caps = Vec::new();
@@ -763,13 +805,13 @@ impl<'p, 'a> Solver<'p, 'a> {
             let mut rows = Vec::new();
             let mut direction = None;
             if r_turn > 0.0 {
-                let (u, rho) = curvature_direction(c);
-                direction = Some(u);
-                for g in curvature_rows(c, r_turn, u, rho) {
+                let restriction = CurvatureRestriction::at(c);
+                direction = Some(restriction);
+                for g in restriction.rows(c, r_turn) {
                     rows.push((g.0, self.chain.pull_back(i, &g.1)));
                 }
             }
-            curvature_dirs.push(direction);
+            restrictions.push(direction);
             curvature.push(rows);
             slowest.push(if p.limits.instantaneous_speed_limits {
                 let t = c.slowest_parameter();
@@ -816,7 +858,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             length_correction,
             length_tangent,
             curvature,
-            curvature_dirs,
+            restrictions,
             slowest,
             energy,
             energy_caps,
@@ -1038,8 +1080,8 @@ impl<'p, 'a> Solver<'p, 'a> {
             if !short_ok {
                 viol += (lmin - len).max(0.0);
             }
-            if let Some(u) = lin.curvature_dirs[i] {
-                viol += (restricted_curvature(c, u) * r_turn - 1.0).clamp(0.0, 1e3);
+            if let Some(restriction) = lin.restrictions[i] {
+                viol += restriction.excess(c, r_turn).max(0.0);
             }
             if p.limits.instantaneous_speed_limits {
                 let vmax = p.limits.max_length - p.settings.length_margin;
@@ -1346,6 +1388,42 @@ impl<'p, 'a> Solver<'p, 'a> {
         }
     }
 
+    /// One more step, inside a small trust region, from an iterate that the
+    /// exact check rejects by a hair. The length and obstacle models carry
+    /// corrections from the previous linearisation, so the step that ends
+    /// the run can overshoot a limit it is pressed against by the square of
+    /// its length (measured: ℓ_max exceeded by 1e-6 to 6e-5 m on 6% of
+    /// time-objective warm starts, each then dropped for a fresh start
+    /// costing about ten solves). Relinearised at the iterate itself, the
+    /// model is exact there, and a step this short brings it back inside.
+    fn polish(
+        &mut self,
+        z: &[f64],
+        curves: &[QuadBezier],
+    ) -> Option<(Vec<f64>, Vec<QuadBezier>, Verdict)> {
+        let p = self.problem;
+        let (mut z, mut curves) = (z.to_vec(), curves.to_vec());
+        for _ in 0..2 {
+            let lin = self.linearize(&z, &curves, p.settings.polish_trust);
+            let violation = self.violation(&lin, &curves);
+            if violation > p.settings.polish_below {
+                return None;
+            }
+            // Room for the repair and little more: a longer step buys
+            // objective and brings the model's error back with it.
+            let trust =
+                (4.0 * violation).clamp(p.settings.min_trust_radius, p.settings.polish_trust);
+            self.stats.iterations += 1;
+            z = self.solve_subproblem(&lin, &curves, trust)?;
+            curves = p.curves(&z);
+            let verdict = p.verify(&curves);
+            if verdict.is_feasible() {
+                return Some((z, curves, verdict));
+            }
+        }
+        None
+    }
+
     /// Runs SCP from `z0` until the model predicts no further decrease, the
     /// trust region collapses, the iteration cap, or `deadline`.
     pub fn run(mut self, z0: Vec<f64>, deadline: Option<Instant>) -> ScpOutcome {
@@ -1429,7 +1507,12 @@ impl<'p, 'a> Solver<'p, 'a> {
                 break;
             }
         }
-        let verdict = settled.unwrap_or_else(|| p.verify(&curves));
+        let mut verdict = settled.unwrap_or_else(|| p.verify(&curves));
+        if !verdict.is_feasible() && s.polish_below > 0.0 {
+            if let Some((z_p, curves_p, verdict_p)) = self.polish(&z, &curves) {
+                (z, curves, verdict) = (z_p, curves_p, verdict_p);
+            }
+        }
         ScpOutcome {
             objective: p.exact_objective(&curves),
             z,
@@ -1467,9 +1550,16 @@ mod tests {
             prop_assume!(rho > 0.5);
             // Conservative: the certified bound is never below the truth.
             prop_assert!(restricted_curvature(&c, u) >= c.max_curvature() * (1.0 - 1e-12));
-            let rows = curvature_rows(&c, 5.0, u, rho);
+            let restriction = CurvatureRestriction::at(&c);
+            let rows = restriction.rows(&c, 5.0);
             let worst = rows.iter().map(|r| r.0).fold(f64::MIN, f64::max);
             prop_assert!((worst - (5.0 * restricted_curvature(&c, u) - 1.0)).abs() < 1e-9);
+            prop_assert!((restriction.excess(&c, 5.0) - worst).abs() < 1e-9);
+            // The row that is worst now, if clearly so, is the excess's
+            // gradient: the merit and the model agree to first order.
+            let mut order: Vec<usize> = (0..4).collect();
+            order.sort_by(|&i, &j| rows[j].0.total_cmp(&rows[i].0));
+            let active = (rows[order[0]].0 - rows[order[1]].0 > 1e-3).then_some(order[0]);
             let h = 1e-6;
             for l in 0..3 {
                 for axis in 0..2 {
@@ -1478,15 +1568,72 @@ mod tests {
                     prop_assert!((fd - g[l][axis]).abs() < 1e-5 * (1.0 + fd.abs()));
                     // Each row is affine in the legs except the a×b term,
                     // whose directional derivative it reproduces.
-                    let ru = curvature_rows(&up, 5.0, u, rho);
-                    let rd = curvature_rows(&down, 5.0, u, rho);
+                    let ru = restriction.rows(&up, 5.0);
+                    let rd = restriction.rows(&down, 5.0);
                     for k in 0..4 {
                         let fk = (ru[k].0 - rd[k].0) / (2.0 * h);
                         prop_assert!((fk - rows[k].1[l][axis]).abs() < 1e-4 * (1.0 + fk.abs()));
                     }
+                    if let Some(k) = active {
+                        let fe = (restriction.excess(&up, 5.0) - restriction.excess(&down, 5.0)) / (2.0 * h);
+                        prop_assert!((fe - rows[k].1[l][axis]).abs() < 1e-4 * (1.0 + fe.abs()));
+                    }
                 }
             }
         }
+    }
+
+    /// A straight two-segment window flown at `length` per segment.
+    fn straight_window(length: f64) -> (WindowProblem<'static>, Vec<QuadBezier>) {
+        let config = crate::horizon::PlannerConfig::default();
+        let problem = WindowProblem {
+            start: Vec2::zeros(),
+            start_tangent: Some(Vec2::new(0.5 * length, 0.0)),
+            start_time: 0.0,
+            segments: 2,
+            tail: 0,
+            goal: Vec2::new(100.0, 0.0),
+            terminal: false,
+            short_last: false,
+            obstacles: &[],
+            guide: None,
+            limits: config.limits,
+            cost: config.cost(),
+            settings: ScpSettings::default(),
+            loiter_radius: None,
+        };
+        let curves = (0..2)
+            .map(|i| {
+                let x = i as f64 * length;
+                QuadBezier::new(
+                    Vec2::new(x, 0.0),
+                    Vec2::new(x + 0.5 * length, 0.0),
+                    Vec2::new(x + length, 0.0),
+                )
+            })
+            .collect();
+        (problem, curves)
+    }
+
+    #[test]
+    fn polishing_brings_a_hair_over_length_limit_back_inside() {
+        let (problem, curves) = straight_window(15.0 + 2e-5);
+        assert!(!problem.verify(&curves).is_feasible());
+        let z = problem.decision_vector(&curves);
+        let (_, polished, verdict) = Solver::new(&problem)
+            .polish(&z, &curves)
+            .expect("a polishing step");
+        assert!(verdict.is_feasible(), "{:?}", verdict.violations);
+        assert!(problem.verify(&polished).is_feasible());
+        for (a, b) in curves.iter().zip(&polished) {
+            for l in 0..3 {
+                assert!((a.p[l] - b.p[l]).norm() < 1e-3);
+            }
+        }
+        // A real violation is the SCP's to fix, not the polish's.
+        let (problem, curves) = straight_window(16.0);
+        let z = problem.decision_vector(&curves);
+        assert!(Solver::new(&problem).polish(&z, &curves).is_none());
     }
 
     #[test]
