@@ -418,6 +418,10 @@ type EnergyNode = (Vec2, f64, f64, f64, f64);
 /// Everything the subproblem and the model merit share at one iterate.
 struct Linearization {
     z_bar: Vec<f64>,
+    curves_bar: Vec<QuadBezier>,
+    /// Curves whose control points all moved less than this (∞-norm) from
+    /// `curves_bar` keep every screened-out pair clear.
+    clear_move: f64,
     hulls: Vec<HullRows>,
     screened_out: Vec<ScreenedOut>,
     /// Exact length minus the model's quadrature, per segment.
@@ -853,6 +857,10 @@ impl<'p, 'a> Solver<'p, 'a> {
         }
         Linearization {
             z_bar: z.to_vec(),
+            curves_bar: curves.to_vec(),
+            // A hull vertex moves at most √2 times as far as the control
+            // points, and a pair was screened out beyond √2·Δ + buffer.
+            clear_move: trust + p.settings.screen_buffer / std::f64::consts::SQRT_2,
             hulls,
             screened_out,
             length_correction,
@@ -1022,6 +1030,17 @@ impl<'p, 'a> Solver<'p, 'a> {
     fn screened_out_violation(&self, lin: &Linearization, curves: &[QuadBezier]) -> f64 {
         let p = self.problem;
         let dt = p.limits.segment_time;
+        // Steps inside the trust region cannot reach a screened-out pair, so
+        // only a step the solver let out of it (or none at all) is checked
+        // pair by pair; this was 12% of a window's time when done always.
+        let moved = curves
+            .iter()
+            .zip(&lin.curves_bar)
+            .flat_map(|(c, b)| (0..3).map(move |l| (c.p[l] - b.p[l]).amax()))
+            .fold(0.0, f64::max);
+        if moved < lin.clear_move {
+            return 0.0;
+        }
         lin.screened_out
             .iter()
             .map(|s| {
