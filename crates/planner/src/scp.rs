@@ -846,9 +846,12 @@ impl<'p, 'a> Solver<'p, 'a> {
                 energy.push(nodes);
                 // |B'| is convex in t, so its maximum over the segment is at
                 // an end: capping both ends caps the whole segment, exactly.
+                // An end gets its cap when the step could carry it there:
+                // B'(1) = 2(P2 − P1), and each point moves at most √2·Δ.
+                let reach = 4.0 * std::f64::consts::SQRT_2 * trust;
                 for t in [0.0, 1.0] {
                     if i < p.scored(curves).len()
-                        && c.derivative(t).norm() > 0.75 * self.energy_speed_cap()
+                        && c.derivative(t).norm() + reach >= self.energy_speed_cap()
                     {
                         energy_caps.push((i, t));
                     }
