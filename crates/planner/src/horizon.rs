@@ -327,7 +327,18 @@ fn guesses(
     warm_start: Option<&[Segment]>,
 ) -> Vec<(StartKind, Vec<f64>)> {
     let goal_dir = reference_heading(problem);
-    let l = cruise_length(config);
+    // An arriving window's chain ends at the goal: its guesses split the
+    // distance left rather than cruise (near ℓ_max for time), which would
+    // lay 44 m of guess toward a goal 31 m away and leave the SCP to shrink
+    // every segment (measured: most of the costly arriving windows).
+    let l = if problem.terminal {
+        let lim = &config.limits;
+        let span = lim.max_length - lim.min_length;
+        ((problem.goal - problem.start).norm() / problem.segments as f64)
+            .clamp(lim.min_length + 0.05 * span, lim.max_length - 0.05 * span)
+    } else {
+        cruise_length(config)
+    };
     let r = config.limits.min_turn_radius.max(1e-6);
     let max_turn = (l / (2.5 * r)).min(1.0);
     let m = problem.segments as f64;
@@ -405,19 +416,24 @@ fn violation_extent(problem: &WindowProblem, z: &[f64]) -> f64 {
 /// limits by this much more (metres, `violation_extent`).
 const WARM_START_YIELD: f64 = 0.5;
 
-/// Puts the guide-following guess before the warm start when the warm start
-/// is the further from feasible: its appended segment or a newly seen
-/// obstacle can leave it far off, and a start that fails costs several
-/// solves before the next is tried. On 1,000 Rust-seeded fields this cut
-/// solves per window by 17–28% at the same arrivals (2,990 of 3,000), and
-/// the mean optimised length by 0.7%; putting whichever regular guess breaks
-/// the limits least first arrived as often but flew 0.4–1.3% worse.
-fn guide_first_when_warm_start_is_worse(
+/// Puts `other` (the guide-following guess while receding, the goal-directed
+/// one when arriving, each second in line) before the warm start when the
+/// warm start is the further from feasible: its appended segment or a newly
+/// seen obstacle can leave it far off, and a start that fails costs several
+/// solves before the next is tried. On 1,000 Rust-seeded fields the receding
+/// rule cut solves per window by 17–28% at the same arrivals (2,990 of
+/// 3,000) and the mean optimised length by 0.7%; putting whichever regular
+/// guess breaks the limits least first arrived as often but flew 0.4–1.3%
+/// worse.
+fn warm_start_yields_to(
+    other: StartKind,
     problem: &WindowProblem,
     starts: &mut [(StartKind, Vec<f64>)],
 ) {
-    if let [(StartKind::Previous, warm), (StartKind::Guide, guide), ..] = starts {
-        if violation_extent(problem, warm) > violation_extent(problem, guide) + WARM_START_YIELD {
+    if let [(StartKind::Previous, warm), (kind, z), ..] = starts {
+        if *kind == other
+            && violation_extent(problem, warm) > violation_extent(problem, z) + WARM_START_YIELD
+        {
             starts.swap(0, 1);
         }
     }
@@ -731,7 +747,8 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
                 };
                 // Arrival windows are cheap to get right: stop at the first
                 // feasible start for each segment count.
-                let starts = guesses(&problem, config, req.warm_start);
+                let mut starts = guesses(&problem, config, req.warm_start);
+                warm_start_yields_to(StartKind::GoalDirected, &problem, &mut starts);
                 search.solve(&problem, starts, true, config.room_to_hold);
                 if search.best.is_some() && (lazy || config.objective == Objective::Time) {
                     break;
@@ -761,7 +778,7 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
                 ..base.clone()
             };
             let mut starts = guesses(&problem, config, req.warm_start);
-            guide_first_when_warm_start_is_worse(&problem, &mut starts);
+            warm_start_yields_to(StartKind::Guide, &problem, &mut starts);
             search.solve(&problem, starts, lazy, config.room_to_hold);
             // The fan is a rescue for feasibility only: sought for room to
             // hold as well, its wide guesses buy safe ends with long detours.
@@ -865,6 +882,40 @@ mod tests {
         problem.decision_vector(&curves)
     }
 
+    #[test]
+    fn arriving_guesses_are_laid_out_for_the_distance_left() {
+        // At 15 m/s, 31 m from the goal, the time objective's cruise (near
+        // ℓ_max) would lay 44 m of guess toward a goal 31 m away; the
+        // arriving window's guesses split the distance instead, so the
+        // straight one already meets every limit.
+        let config = PlannerConfig {
+            objective: Objective::Time,
+            ..PlannerConfig::default()
+        };
+        let problem = WindowProblem {
+            start: Vec2::zeros(),
+            start_tangent: Some(Vec2::new(7.5, 0.0)),
+            start_time: 0.0,
+            segments: 3,
+            tail: 0,
+            goal: Vec2::new(31.0, 0.0),
+            terminal: true,
+            short_last: false,
+            obstacles: &[],
+            guide: None,
+            limits: config.limits,
+            cost: config.cost(),
+            settings: config.scp,
+            loiter_radius: None,
+        };
+        let (_, z) = guesses(&problem, &config, None)
+            .into_iter()
+            .find(|(kind, _)| *kind == StartKind::GoalDirected)
+            .expect("a goal-directed guess");
+        let verdict = problem.verify(&problem.curves(&z));
+        assert!(verdict.is_feasible(), "{:?}", verdict.violations);
+    }
+
     fn order_with_obstacle_at(center: Vec2) -> Vec<StartKind> {
         let config = PlannerConfig::default();
         let obstacles = [Obstacle::fixed(center, 3.0)];
@@ -889,7 +940,7 @@ mod tests {
             (StartKind::Guide, straight(&problem, 0.5)),
             (StartKind::GoalDirected, straight(&problem, 0.0)),
         ];
-        guide_first_when_warm_start_is_worse(&problem, &mut starts);
+        warm_start_yields_to(StartKind::Guide, &problem, &mut starts);
         starts.into_iter().map(|(kind, _)| kind).collect()
     }
 
