@@ -68,9 +68,30 @@ pub struct Verdict {
     pub min_clearance: f64,
 }
 
+impl Violation {
+    /// How far past its limit, in the limit's own unit (m, or m/s for the
+    /// instantaneous speeds; the turn radius as the radius missing).
+    pub fn extent(&self, limits: &Limits) -> f64 {
+        match self {
+            Violation::TooShort { length, .. } => limits.min_length - length,
+            Violation::TooLong { length, .. } => length - limits.max_length,
+            Violation::TooTight { radius, .. } => limits.min_turn_radius - radius,
+            Violation::Collision { clearance, .. } => -clearance,
+            Violation::TooSlow { speed, .. } => limits.min_speed() - speed,
+            Violation::TooFast { speed, .. } => speed - limits.max_speed(),
+            Violation::Discontinuous { mismatch, .. } => *mismatch,
+        }
+    }
+}
+
 impl Verdict {
     pub fn is_feasible(&self) -> bool {
         self.violations.is_empty()
+    }
+
+    /// The summed extent of every violation: 0 for a feasible chain.
+    pub fn extent(&self, limits: &Limits) -> f64 {
+        self.violations.iter().map(|v| v.extent(limits)).sum()
     }
 }
 

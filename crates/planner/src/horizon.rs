@@ -391,25 +391,9 @@ fn guesses(
     out
 }
 
-/// How far a guess is from meeting the limits, in metres: the summed excess
-/// of its exact violations (turn radius as the radius missing).
+/// How far a guess is from meeting the limits (`Verdict::extent`).
 fn violation_extent(problem: &WindowProblem, z: &[f64]) -> f64 {
-    use crate::check::Violation;
-    let l = &problem.limits;
-    problem
-        .verify(&problem.curves(z))
-        .violations
-        .iter()
-        .map(|v| match v {
-            Violation::TooShort { length, .. } => l.min_length - length,
-            Violation::TooLong { length, .. } => length - l.max_length,
-            Violation::TooTight { radius, .. } => l.min_turn_radius - radius,
-            Violation::Collision { clearance, .. } => -clearance,
-            Violation::TooSlow { speed, .. } => l.min_speed() - speed,
-            Violation::TooFast { speed, .. } => speed - l.max_speed(),
-            Violation::Discontinuous { mismatch, .. } => *mismatch,
-        })
-        .sum()
+    problem.verify(&problem.curves(z)).extent(&problem.limits)
 }
 
 /// The warm start gives way to the guide-following guess when it breaks the
@@ -892,22 +876,14 @@ mod tests {
             objective: Objective::Time,
             ..PlannerConfig::default()
         };
-        let problem = WindowProblem {
-            start: Vec2::zeros(),
-            start_tangent: Some(Vec2::new(7.5, 0.0)),
-            start_time: 0.0,
-            segments: 3,
-            tail: 0,
-            goal: Vec2::new(31.0, 0.0),
-            terminal: true,
-            short_last: false,
-            obstacles: &[],
-            guide: None,
-            limits: config.limits,
-            cost: config.cost(),
-            settings: config.scp,
-            loiter_radius: None,
-        };
+        let problem = WindowProblem::for_test(
+            &config,
+            Some(Vec2::new(7.5, 0.0)),
+            Vec2::new(31.0, 0.0),
+            3,
+            true,
+            &[],
+        );
         let (_, z) = guesses(&problem, &config, None)
             .into_iter()
             .find(|(kind, _)| *kind == StartKind::GoalDirected)
@@ -919,22 +895,8 @@ mod tests {
     fn order_with_obstacle_at(center: Vec2) -> Vec<StartKind> {
         let config = PlannerConfig::default();
         let obstacles = [Obstacle::fixed(center, 3.0)];
-        let problem = WindowProblem {
-            start: Vec2::zeros(),
-            start_tangent: None,
-            start_time: 0.0,
-            segments: 3,
-            tail: 0,
-            goal: Vec2::new(100.0, 0.0),
-            terminal: false,
-            short_last: false,
-            obstacles: &obstacles,
-            guide: None,
-            limits: config.limits,
-            cost: config.cost(),
-            settings: config.scp,
-            loiter_radius: None,
-        };
+        let problem =
+            WindowProblem::for_test(&config, None, Vec2::new(100.0, 0.0), 3, false, &obstacles);
         let mut starts = vec![
             (StartKind::Previous, straight(&problem, 0.0)),
             (StartKind::Guide, straight(&problem, 0.5)),

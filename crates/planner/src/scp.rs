@@ -212,6 +212,37 @@ struct Chain {
     nv: usize,
 }
 
+#[cfg(test)]
+impl<'a> WindowProblem<'a> {
+    /// A window from the origin under `config`'s limits, cost and settings:
+    /// no guide, no tail, no holding preference.
+    pub(crate) fn for_test(
+        config: &crate::horizon::PlannerConfig,
+        start_tangent: Option<Vec2>,
+        goal: Vec2,
+        segments: usize,
+        terminal: bool,
+        obstacles: &'a [Obstacle],
+    ) -> Self {
+        WindowProblem {
+            start: Vec2::zeros(),
+            start_tangent,
+            start_time: 0.0,
+            segments,
+            tail: 0,
+            goal,
+            terminal,
+            short_last: false,
+            obstacles,
+            guide: None,
+            limits: config.limits,
+            cost: config.cost(),
+            settings: config.scp,
+            loiter_radius: None,
+        }
+    }
+}
+
 impl<'a> WindowProblem<'a> {
     fn free_start_tangent(&self) -> bool {
         self.start_tangent.is_none()
@@ -1608,22 +1639,14 @@ mod tests {
     /// A straight two-segment window flown at `length` per segment.
     fn straight_window(length: f64) -> (WindowProblem<'static>, Vec<QuadBezier>) {
         let config = crate::horizon::PlannerConfig::default();
-        let problem = WindowProblem {
-            start: Vec2::zeros(),
-            start_tangent: Some(Vec2::new(0.5 * length, 0.0)),
-            start_time: 0.0,
-            segments: 2,
-            tail: 0,
-            goal: Vec2::new(100.0, 0.0),
-            terminal: false,
-            short_last: false,
-            obstacles: &[],
-            guide: None,
-            limits: config.limits,
-            cost: config.cost(),
-            settings: ScpSettings::default(),
-            loiter_radius: None,
-        };
+        let problem = WindowProblem::for_test(
+            &config,
+            Some(Vec2::new(0.5 * length, 0.0)),
+            Vec2::new(100.0, 0.0),
+            2,
+            false,
+            &[],
+        );
         let curves = (0..2)
             .map(|i| {
                 let x = i as f64 * length;
