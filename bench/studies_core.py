@@ -62,7 +62,7 @@ class Config:
     ompl_fields: int = 100  # study 7, paper fields 1..n (length objective's set)
     ompl_time_budget_s: float = 1.0  # study 7, per field
     ompl_planner: str = "RRTstar"
-    guidance_traps: tuple[int, ...] = tuple(range(9))  # study 8, indices into trap_scenarios()
+    guidance_traps: tuple[int, ...] = tuple(range(12))  # study 8, indices into trap_scenarios()
     guidance_dense_fields: int = 20  # study 8, per objective
     guidance_paper_fields: int = 100  # study 8, length; time and energy use paper_fields_other
     quick: bool = False

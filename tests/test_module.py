@@ -178,11 +178,12 @@ def cost_to_go_of(r):
     return r.objective_value - float(np.sum(arc_length(r.control_points)))
 
 
-def test_trap_scenarios_are_nine_documents_the_verifier_reads():
+def test_trap_scenarios_are_twelve_documents_the_verifier_reads():
     names = [t["name"] for t in TRAPS]
-    assert len(TRAPS) == 9 and len(set(names)) == 9
+    assert len(TRAPS) == 12 and len(set(names)) == 12
     assert sum(n.startswith("u-trap") for n in names) == 5
     assert sum(n.startswith("wall") for n in names) == 3
+    assert sum(n.startswith("dead-end") for n in names) == 3
     for t in TRAPS:
         assert t["objective"] == "length" and t["static_obstacles"]
         # a real obstacle field: the straight line start-goal is blocked, so the

@@ -212,10 +212,36 @@ impl Scenario {
     /// along the line, its mouth at the middle of the mission. The paper's
     /// straight-line cost-to-go leads straight into it.
     pub fn u_trap(width: f64, depth: f64) -> Scenario {
-        let (start, goal) = ([0.0, 0.0], [100.0, 100.0]);
         let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
-        let across = Vec2::new(-along.y, along.x);
         let mouth = Vec2::new(50.0, 50.0) - along * (0.25 * depth);
+        Scenario::u_of_circles(
+            format!("u-trap-{width:.0}x{depth:.0}"),
+            mouth,
+            along,
+            width,
+            depth,
+        )
+    }
+
+    /// A dead end: a U like `u_trap` whose mouth is 40 m from the start on
+    /// the straight line, its axis turned `turn` rad from that line, and
+    /// deeper than the field of view, so the aircraft is inside before it
+    /// sees the end and must turn round in the corridor (`width` − 6 m wide
+    /// between the circles' edges).
+    pub fn dead_end(width: f64, depth: f64, turn: f64) -> Scenario {
+        let diagonal = std::f64::consts::FRAC_PI_4;
+        let mouth = Vec2::new(1.0, 1.0) * (40.0 / 2f64.sqrt());
+        Scenario::u_of_circles(
+            format!("dead-end-{width:.0}x{depth:.0}"),
+            mouth,
+            Vec2::new((diagonal + turn).cos(), (diagonal + turn).sin()),
+            width,
+            depth,
+        )
+    }
+
+    fn u_of_circles(name: String, mouth: Vec2, along: Vec2, width: f64, depth: f64) -> Scenario {
+        let across = Vec2::new(-along.y, along.x);
         let mut centres = Vec::new();
         let mut line = |a: Vec2, b: Vec2| {
             let n = ((b - a).norm() / 4.0).ceil().max(1.0) as usize;
@@ -233,16 +259,17 @@ impl Scenario {
         line(r0, r1);
         line(l1, r1);
         Scenario {
-            name: Some(format!("u-trap-{width:.0}x{depth:.0}")),
-            start,
-            goal,
+            name: Some(name),
+            start: [0.0, 0.0],
+            goal: [100.0, 100.0],
             static_obstacles: circles_at(&centres, 3.0),
             ..Scenario::default()
         }
     }
 
     /// The trap scenarios of the guidance study: U-traps of several sizes,
-    /// walls with a gap near one end, and the baffle.
+    /// walls with a gap near one end, the baffle, and dead ends deeper than
+    /// the field of view.
     pub fn trap_set() -> Vec<Scenario> {
         let mut out: Vec<Scenario> = [
             (16.0, 12.0),
@@ -256,6 +283,10 @@ impl Scenario {
         .collect();
         out.extend([6.0, 8.0, 12.0].map(Scenario::wall_with_gap));
         out.push(Scenario::baffle());
+        out.extend(
+            [(30.0, 70.0, -0.25), (34.0, 50.0, 0.3), (38.0, 60.0, 0.15)]
+                .map(|(w, d, turn)| Scenario::dead_end(w, d, turn)),
+        );
         out
     }
 
