@@ -150,6 +150,11 @@ fn main() {
             flown.iter().sum::<f64>() / flown.len().max(1) as f64
         );
         eprintln!(
+            "  solves/window p95 {} p99 {}",
+            pct(&mut solves, 0.95),
+            pct(&mut solves, 0.99)
+        );
+        eprintln!(
             "  objective over arrivals: median {:.2}, mean {:.2}",
             pct(&mut scored.clone(), 0.5),
             scored.iter().sum::<f64>() / scored.len().max(1) as f64

@@ -74,9 +74,6 @@ pub struct ScpSettings {
     /// trust region of `polish_trust` (see `Solver::polish`). Zero never.
     pub polish_below: f64,
     pub polish_trust: f64,
-    /// Give a start up when its violation (metres, as the merit prices it)
-    /// is still above this after its second accepted step. Zero never.
-    pub hopeless_violation: f64,
 }
 
 impl Default for ScpSettings {
@@ -101,7 +98,6 @@ impl Default for ScpSettings {
             early_tolerance: 0.1,
             polish_below: 1e-2,
             polish_trust: 0.05,
-            hopeless_violation: 0.0,
         }
     }
 }
@@ -1535,12 +1531,6 @@ impl<'p, 'a> Solver<'p, 'a> {
                 }
                 accepted += 1;
                 violations.push(violation_new);
-                if s.hopeless_violation > 0.0
-                    && violations.len() == 2
-                    && violation_new > s.hopeless_violation
-                {
-                    break;
-                }
                 if s.stall_steps > 0 && violations.len() > s.stall_steps {
                     let now = violations[violations.len() - 1];
                     let before = violations[violations.len() - 1 - s.stall_steps];

@@ -3,14 +3,13 @@
 //!
 //! BAR_TRUST, BAR_TRUST0 (max and initial trust radius), BAR_TOL, BAR_LOITER,
 //! BAR_NODES (quadrature nodes), BAR_STALL, BAR_ETOL, BAR_LMARGIN,
-//! BAR_EARLY, BAR_ITERS, BAR_POLISH (polish_below), BAR_PTRUST,
-//! BAR_HOPELESS (hopeless_violation).
+//! BAR_EARLY, BAR_ITERS, BAR_POLISH (polish_below), BAR_PTRUST.
 
 use planner::scp::ScpSettings;
 
 pub fn tune(scp: &mut ScpSettings) {
     let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    let real: [(&str, &mut f64); 9] = [
+    let real: [(&str, &mut f64); 8] = [
         ("BAR_TRUST", &mut scp.max_trust_radius),
         ("BAR_TRUST0", &mut scp.initial_trust_radius),
         ("BAR_TOL", &mut scp.tolerance),
@@ -19,7 +18,6 @@ pub fn tune(scp: &mut ScpSettings) {
         ("BAR_LMARGIN", &mut scp.length_margin),
         ("BAR_POLISH", &mut scp.polish_below),
         ("BAR_PTRUST", &mut scp.polish_trust),
-        ("BAR_HOPELESS", &mut scp.hopeless_violation),
     ];
     for (key, field) in real {
         if let Some(v) = get(key) {
