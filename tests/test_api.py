@@ -32,10 +32,22 @@ from bench.tangent_graph import shortest_path
 from bench.verifier import arc_length, bezier_eval, verify_mission, verify_path
 
 PAPER = scenarios.paper_random(1)
-RING = [
-    {"center": [20 * math.cos(2 * math.pi * k / 40), 20 * math.sin(2 * math.pi * k / 40)], "radius": 3.0}
-    for k in range(40)
-]  # a closed ring of circles around the start: no plan can leave it
+
+
+def ring(radius: float) -> list[dict[str, Any]]:
+    """A closed ring of 40 circles of radius 3 around the start."""
+    return [
+        {
+            "center": [radius * math.cos(2 * math.pi * k / 40), radius * math.sin(2 * math.pi * k / 40)],
+            "radius": 3.0,
+        }
+        for k in range(40)
+    ]
+
+
+# 7 m from the start to the circles' edges: no segment of at least 10 m within the 5 m turn radius fits, so no
+# plan exists. (In a ring of radius 20 the aircraft can circle: see the mission test below.)
+RING = ring(10.0)
 
 
 def window_request(doc: dict[str, Any] = PAPER, **extra: Any) -> dict[str, Any]:
@@ -266,6 +278,19 @@ def test_mission_without_a_way_out_reports_no_feasible_plan(client: TestClient) 
     assert failed["outcome"] == "failed" and failed["reason"]
     assert failed["solves"] > 0 and failed["scp_iterations"] > 0
     assert failed["starts_tried"] >= 3 and failed["obstacles_in_view"] == len(RING)
+
+
+def test_mission_in_a_ring_it_can_circle_in_holds_safely_and_ends_stuck(client: TestClient) -> None:
+    # 17 m to the circles' edges: room to circle but no way out. The mission circles, every committed
+    # segment is clear, and it ends with the stall status and its reason, not a loop or a failure.
+    wide = ring(20.0)
+    r = client.post("/missions", json={"static_obstacles": wide})
+    assert r.status_code == 200
+    doc = r.json()
+    assert doc["status"] == "stuck" and not doc["reached_goal"] and "no progress" in doc["reason"]
+    assert len(doc["segments"]) > 10
+    report = verify_mission(doc, {"static_obstacles": wide}, check_goal=False)
+    assert report.ok, report.violations
 
 
 def _check_samples_on_segments(

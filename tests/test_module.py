@@ -233,10 +233,14 @@ def test_shortest_path_guidance_flies_out_of_every_trap(trap):
 
 
 def test_the_trap_set_contains_real_traps_for_paper_guidance():
-    """Documents that the U-traps trap the paper's straight-line cost-to-go: at
-    least one of them is not flown out of with paper guidance (first_feasible)."""
+    """Documents that the dead ends and U-traps trap the paper's straight-line
+    cost-to-go: at least one of them is not flown out of with paper guidance
+    (first_feasible). Since the turn-back rescue, paper guidance escapes the
+    U-traps; it still circles in the dead ends."""
     failed = []
-    for trap in (t for t in TRAPS if t["name"].startswith("u-trap")):
+    pockets = [t for t in TRAPS if t["name"].startswith("dead-end")]
+    pockets += [t for t in TRAPS if t["name"].startswith("u-trap")]
+    for trap in pockets:
         r = uavplan.plan_mission({**trap, "guidance": "paper", "start_policy": "first_feasible"})
         if not r.reached_goal:
             failed.append((trap["name"], r.status))
