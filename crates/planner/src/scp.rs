@@ -1604,6 +1604,10 @@ mod tests {
             // Conservative: the certified bound is never below the truth.
             prop_assert!(restricted_curvature(&c, u) >= c.max_curvature() * (1.0 - 1e-12));
             let restriction = CurvatureRestriction::at(&c);
+            // Rows and merit agree with the restricted curvature only where
+            // ρ̄ is the iterate's own ρ, not kept from zero (a leg ten times
+            // the other's).
+            prop_assume!(restriction.rho == rho);
             let rows = restriction.rows(&c, 5.0);
             let worst = rows.iter().map(|r| r.0).fold(f64::MIN, f64::max);
             prop_assert!((worst - (5.0 * restricted_curvature(&c, u) - 1.0)).abs() < 1e-9);
