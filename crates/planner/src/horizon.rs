@@ -484,10 +484,11 @@ fn tightest_turn(half_leg: f64, turn_radius: f64) -> f64 {
 /// 0.89 and 1.03 of the tightest symmetric turn (1.3 and 1.5 rad a segment
 /// at the default limits; the SCP loosens the second where the unequal legs
 /// of the first segment make it too tight). Those two rates rescued the most
-/// in measurement: 0.9/1.0 and 1.0/1.1 arrived in 1–3 fewer missions.
-/// The fan's guesses turn at most 1 rad a segment at cruise length, a
-/// turn-round some 25 m wide: in dead-end corridors 20–36 m wide and deeper
-/// than the field of view every window of the mission failed from them. With
+/// in measurement: 0.9/1.0 and 1.0/1.1 each arrived in one fewer of the 72
+/// corridor missions below. The fan's guesses turn at most 1 rad a segment
+/// at cruise length, a turn-round some 25 m wide: in half of the dead-end
+/// corridors 20–36 m wide and deeper than the field of view, every window
+/// that saw the end failed from them and the aircraft flew on into it. With
 /// these, guided missions flew out of 23 of 24 corridors 20–32 m wide and
 /// 40–60 m deep (three objectives) against 13 before, and out of 35 of 36 of
 /// a second set (20–36 m wide, 50–70 m deep, turned up to ±0.3 rad from the
