@@ -283,25 +283,41 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// A guess built by steering: each segment's end tangent turns toward
-/// `target(i)` by at most `max_turn`, with the chain's C1 rule deciding the
-/// middle control points, so the guess is a valid chain by construction.
+/// `target(i)` by at most `max_turn`.
 fn steer(
     problem: &WindowProblem,
     target: &dyn Fn(usize, Vec2) -> f64,
     length: f64,
     max_turn: f64,
 ) -> Vec<QuadBezier> {
+    let first_heading = || target(0, problem.start);
+    chain_by_turns(problem, length, &first_heading, &mut |i, p1, heading| {
+        wrap(target(i, p1) - heading).clamp(-max_turn, max_turn)
+    })
+}
+
+/// A chain whose segment i turns its end tangent by `turn(i, P1, heading)`
+/// from the incoming heading, with the chain's C1 rule deciding the middle
+/// control points, so the guess is a valid chain by construction. Each
+/// segment of `length` is split between its legs so that neither is under
+/// 30% of it. Without a start velocity the chain sets off along
+/// `first_heading()`, only then evaluated.
+fn chain_by_turns(
+    problem: &WindowProblem,
+    length: f64,
+    first_heading: &dyn Fn() -> f64,
+    turn: &mut dyn FnMut(usize, Vec2, f64) -> f64,
+) -> Vec<QuadBezier> {
     let mut p0 = problem.start;
     let mut d_prev = problem
         .start_tangent
-        .unwrap_or_else(|| unit(target(0, p0)) * (0.5 * length));
+        .unwrap_or_else(|| unit(first_heading()) * (0.5 * length));
     let mut out = Vec::with_capacity(problem.total_segments());
     for i in 0..problem.total_segments() {
         let heading = angle_of(&d_prev);
         let p1 = p0 + d_prev;
-        let turn = wrap(target(i, p1) - heading).clamp(-max_turn, max_turn);
         let half = (length - d_prev.norm()).clamp(0.3 * length, 0.7 * length);
-        let d = unit(heading + turn) * half;
+        let d = unit(heading + turn(i, p1, heading)) * half;
         let p2 = p1 + d;
         out.push(QuadBezier::new(p0, p1, p2));
         p0 = p2;
@@ -517,31 +533,23 @@ fn turn_back_guesses(
 
 /// A chain that turns by `first` in its first segment, then by `rate` a
 /// segment until its heading has reversed (turned π net in the direction of
-/// `rate`), then flies straight, each segment of `length` split between its
-/// legs as `steer` does.
+/// `rate`), then flies straight.
 fn turning_chain(problem: &WindowProblem, length: f64, first: f64, rate: f64) -> Vec<QuadBezier> {
-    let mut p0 = problem.start;
-    let mut d_prev = problem
-        .start_tangent
-        .unwrap_or_else(|| unit(reference_heading(problem)) * (0.5 * length));
     let mut turned = 0.0;
-    let mut out = Vec::with_capacity(problem.total_segments());
-    for i in 0..problem.total_segments() {
-        let turn = if i == 0 && first != 0.0 {
-            first
-        } else {
-            rate.signum() * rate.abs().min((std::f64::consts::PI - turned).max(0.0))
-        };
-        turned += turn * rate.signum();
-        let p1 = p0 + d_prev;
-        let half = (length - d_prev.norm()).clamp(0.3 * length, 0.7 * length);
-        let d = unit(angle_of(&d_prev) + turn) * half;
-        let p2 = p1 + d;
-        out.push(QuadBezier::new(p0, p1, p2));
-        p0 = p2;
-        d_prev = d;
-    }
-    out
+    chain_by_turns(
+        problem,
+        length,
+        &|| reference_heading(problem),
+        &mut |i, _, _| {
+            let turn = if i == 0 && first != 0.0 {
+                first
+            } else {
+                rate.signum() * rate.abs().min((std::f64::consts::PI - turned).max(0.0))
+            };
+            turned += turn * rate.signum();
+            turn
+        },
+    )
 }
 
 /// Whether the chain ends where the aircraft could hold: a circle of the
