@@ -213,7 +213,11 @@ def test_non_finite_numbers_in_an_answer_become_null(monkeypatch: pytest.MonkeyP
     doc = uavplan.plan_window({"position": [0.0, 0.0]}, [100.0, 100.0]).to_dict()
     doc["objective_value"] = float("inf")
     doc["segments"][0]["speed"] = float("nan")
-    monkeypatch.setattr(uavplan, "plan_window", lambda **_: uavplan.WindowResult(doc))
+    class Answer:  # a window answer whose document holds non-finite numbers
+        def to_dict(self) -> dict:
+            return doc
+
+    monkeypatch.setattr(uavplan, "plan_window", lambda **_: Answer())
     with TestClient(create_app(Settings())) as c:
         r = c.post("/plan", json={"state": {"position": [0, 0]}, "goal": [100, 100]})
     assert r.status_code == 200, r.text

@@ -86,7 +86,7 @@ def test_samples_follow_the_curve():
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"goal": [float("nan"), 1.0]}, "body"),
+        ({"goal": [float("nan"), 1.0]}, "goal"),
         ({"static_obstacles": [{"center": [40.0, 40.0], "radius": -1.0}]}, "static_obstacles[0].radius"),
         ({"static_obstacles": [{"center": [40.0, 40.0]}]}, "static_obstacles[0]"),
         ({"limits": {"min_length": 20.0}}, "limits.min_length"),

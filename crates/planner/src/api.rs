@@ -63,6 +63,19 @@ pub struct SegmentDoc {
 }
 
 impl SegmentDoc {
+    /// The segment as flown, over [start_time, end_time].
+    pub fn to_segment(&self) -> Segment {
+        Segment {
+            curve: QuadBezier::new(
+                v(self.control_points[0]),
+                v(self.control_points[1]),
+                v(self.control_points[2]),
+            ),
+            start_time: self.start_time,
+            duration: self.end_time - self.start_time,
+        }
+    }
+
     pub fn from_segment(s: &Segment) -> Self {
         SegmentDoc {
             control_points: s.curve.p.map(arr),
@@ -148,10 +161,20 @@ pub struct WindowStatsDoc {
     pub solver_time_ms: f64,
 }
 
+/// How a window that returned a plan ended its search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowStatus {
+    /// Every start the policy asks for was tried.
+    Ok,
+    /// The time budget cut the multi-start short; this is the best feasible
+    /// plan found by then.
+    Deadline,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct WindowResponseDoc {
-    /// "ok", or "deadline" when the time budget cut the multi-start short.
-    pub status: String,
+    pub status: WindowStatus,
     pub segments: Vec<SegmentDoc>,
     /// Flyable segments found beyond the plan (`viability_tail`), not scored;
     /// send them back after `segments[1:]` as the next warm start.
@@ -178,11 +201,10 @@ impl WindowResponseDoc {
     pub fn from_plan(plan: &WindowPlan) -> Self {
         WindowResponseDoc {
             status: if plan.deadline_reached {
-                "deadline"
+                WindowStatus::Deadline
             } else {
-                "ok"
-            }
-            .to_string(),
+                WindowStatus::Ok
+            },
             segments: plan.segments.iter().map(SegmentDoc::from_segment).collect(),
             tail: plan.tail.iter().map(SegmentDoc::from_segment).collect(),
             commit: 1,
@@ -322,12 +344,22 @@ pub struct MetricsDoc {
     pub segments: usize,
 }
 
+/// How a mission was planned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionMode {
+    /// Window by window, each seeing only its field of view (the paper's method).
+    RecedingHorizon,
+    /// The whole path at once with every obstacle known (the paper's sec. III.D).
+    FullKnowledge,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MissionResponseDoc {
     pub status: MissionStatus,
     pub reached_goal: bool,
     pub reason: Option<String>,
-    pub mode: String,
+    pub mode: MissionMode,
     pub objective: Objective,
     /// Corridors the stuck detector gave up before arriving (or stopping).
     pub reroutes: usize,
@@ -338,12 +370,12 @@ pub struct MissionResponseDoc {
 }
 
 impl MissionResponseDoc {
-    fn from_result(r: &MissionResult, mode: &str, objective: Objective) -> Self {
+    fn from_result(r: &MissionResult, mode: MissionMode, objective: Objective) -> Self {
         MissionResponseDoc {
             status: r.status,
             reached_goal: r.reached_goal(),
             reason: r.reason.clone(),
-            mode: mode.to_string(),
+            mode,
             objective,
             reroutes: r.reroutes,
             segments: r.segments.iter().map(SegmentDoc::from_segment).collect(),
@@ -380,15 +412,14 @@ impl MissionResponseDoc {
 /// Runs a whole mission, receding-horizon or with full knowledge.
 pub fn run_mission(
     scenario: &Scenario,
-    full_knowledge: bool,
+    mode: MissionMode,
     time_budget_ms: Option<f64>,
 ) -> Result<MissionResponseDoc, PlanError> {
     let mission = scenario.mission();
     let dl = deadline(time_budget_ms)?;
-    let (result, mode) = if full_knowledge {
-        (plan_full_knowledge(&mission, dl)?, "full_knowledge")
-    } else {
-        (plan_mission(&mission, dl)?, "receding_horizon")
+    let result = match mode {
+        MissionMode::FullKnowledge => plan_full_knowledge(&mission, dl)?,
+        MissionMode::RecedingHorizon => plan_mission(&mission, dl)?,
     };
     Ok(MissionResponseDoc::from_result(
         &result,
@@ -432,20 +463,5 @@ pub fn defaults() -> DefaultsDoc {
         max_viability_tail: crate::horizon::MAX_VIABILITY_TAIL,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
-    }
-}
-
-/// The error as a document: `{"kind", "field", "reason", "message"}`.
-pub fn error_doc(e: &PlanError) -> serde_json::Value {
-    match e {
-        PlanError::InvalidInput { field, reason } => serde_json::json!({
-            "kind": "invalid_input", "field": field, "reason": reason, "message": e.to_string()
-        }),
-        PlanError::Infeasible { reason } => serde_json::json!({
-            "kind": "infeasible", "field": null, "reason": reason, "message": e.to_string()
-        }),
-        PlanError::Solver { reason } => serde_json::json!({
-            "kind": "solver", "field": null, "reason": reason, "message": e.to_string()
-        }),
     }
 }

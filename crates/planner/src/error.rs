@@ -10,12 +10,16 @@ pub enum PlanError {
     /// No plan satisfies every constraint; nothing unsafe is returned.
     #[error("no feasible plan: {reason}")]
     Infeasible { reason: String },
-    /// The solver could not decide (numerical trouble, time budget spent).
+    /// The caller's time budget ran out before any safe plan was found.
+    #[error("deadline: {reason}")]
+    Deadline { reason: String },
+    /// The solver could not decide (numerical trouble).
     #[error("solver failure: {reason}")]
     Solver { reason: String },
 }
 
-pub(crate) fn invalid(field: impl Into<String>, reason: impl Into<String>) -> PlanError {
+/// An `InvalidInput` error naming `field`.
+pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> PlanError {
     PlanError::InvalidInput {
         field: field.into(),
         reason: reason.into(),

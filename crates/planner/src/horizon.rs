@@ -900,7 +900,7 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
             )
         };
         let error = if deadline_reached {
-            PlanError::Solver { reason }
+            PlanError::Deadline { reason }
         } else {
             PlanError::Infeasible { reason }
         };

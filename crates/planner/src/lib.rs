@@ -14,6 +14,7 @@ pub mod mission;
 pub mod objectives;
 pub mod obstacles;
 pub mod quadrature;
+pub mod sampling;
 pub mod scenario;
 pub mod scp;
 
@@ -24,6 +25,3 @@ pub use guidance::{Guidance, GuideMap};
 pub use limits::Limits;
 pub use objectives::Objective;
 pub use obstacles::{Obstacle, ObstacleField, ObstacleId, ObstacleKind};
-
-#[cfg(feature = "python")]
-mod python;

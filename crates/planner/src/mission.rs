@@ -486,9 +486,7 @@ pub fn plan_mission(
                             Some(err.to_string()),
                             wall,
                         ));
-                        status = if matches!(err, PlanError::Solver { .. })
-                            && deadline.is_some_and(|d| Instant::now() >= d)
-                        {
+                        status = if matches!(err, PlanError::Deadline { .. }) {
                             MissionStatus::Deadline
                         } else {
                             MissionStatus::NoFeasiblePlan

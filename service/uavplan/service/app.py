@@ -47,7 +47,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import uavplan
-from uavplan import InfeasibleError, InvalidInputError, PlanningError
+from uavplan import DeadlineError, InfeasibleError, InvalidInputError, PlanningError
 from uavplan.service import schemas
 from uavplan.service.metrics import CONTENT_TYPE, MetricsMiddleware, Registry
 from uavplan.service.settings import Settings
@@ -294,8 +294,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except InfeasibleError:
             outcome = "infeasible"
             raise
-        except PlanningError:
+        except DeadlineError:
             outcome = "deadline"
+            raise
+        except PlanningError:
+            outcome = "solver_error"
             raise
         finally:
             registry.solve.observe(time.perf_counter() - arrived, kind, outcome)
@@ -304,7 +307,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return ApiError(422, core_field(e.field), e.reason)
 
     def unavailable(e: PlanningError) -> ApiError:
-        if "time budget" in e.reason:
+        if isinstance(e, DeadlineError):
             return ApiError(503, "time_budget_ms", e.reason)
         return ApiError(503, None, f"the solver could not decide: {e.reason}")
 

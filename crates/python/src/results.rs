@@ -1,0 +1,263 @@
+//! The planning answers as Python classes: the answer document behind
+//! typed getters, the control points and samples as numpy arrays, and the
+//! sampling done here in Rust.
+
+use crate::convert::to_python;
+use crate::errors;
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use planner::api::{MissionResponseDoc, SegmentDoc, WindowResponseDoc};
+use planner::error::invalid;
+use planner::horizon::Segment;
+use planner::sampling;
+use pyo3::prelude::*;
+use serde::Serialize;
+
+/// The segments of an answer, with the accessors both results share.
+struct Chain {
+    segments: Vec<Segment>,
+}
+
+impl Chain {
+    fn new(docs: &[SegmentDoc]) -> Self {
+        Chain {
+            segments: docs.iter().map(SegmentDoc::to_segment).collect(),
+        }
+    }
+
+    fn control_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        let rows: Vec<Vec<Vec<f64>>> = self
+            .segments
+            .iter()
+            .map(|s| s.curve.p.iter().map(|p| vec![p.x, p.y]).collect())
+            .collect();
+        if rows.is_empty() {
+            return PyArray3::zeros(py, [0, 3, 2], false);
+        }
+        PyArray3::from_vec3(py, &rows).expect("every segment has three 2-D points")
+    }
+
+    fn start_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let times: Vec<f64> = self.segments.iter().map(|s| s.start_time).collect();
+        PyArray1::from_vec(py, times)
+    }
+
+    fn sample_count(&self, py: Python<'_>, rate_hz: f64) -> PyResult<usize> {
+        let rate = sampling::validate_rate(rate_hz).map_err(|e| errors::to_py(py, e))?;
+        Ok(sampling::sample_count(&self.segments, rate))
+    }
+
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        rate_hz: f64,
+        max_samples: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.sample_count(py, rate_hz)?;
+        if let (Some(cap), Some(first), Some(last)) =
+            (max_samples, self.segments.first(), self.segments.last())
+        {
+            if n > cap {
+                let span = last.end_time() - first.start_time;
+                let reason = format!("would give {n} samples over {span} s, more than {cap}");
+                return Err(errors::to_py(py, invalid("samples_hz", reason)));
+            }
+        }
+        let rows = sampling::sample(&self.segments, rate_hz);
+        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+        PyArray1::from_vec(py, flat).reshape([rows.len(), 6])
+    }
+}
+
+/// One field of the answer document as plain Python values.
+fn field<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    to_python(py, value)
+}
+
+/// One window: ``segments`` (the first is flown, the rest look ahead).
+#[pyclass(frozen, module = "uavplan._core")]
+pub struct WindowResult {
+    doc: WindowResponseDoc,
+    chain: Chain,
+}
+
+impl WindowResult {
+    pub fn new(doc: WindowResponseDoc) -> Self {
+        let chain = Chain::new(&doc.segments);
+        WindowResult { doc, chain }
+    }
+}
+
+#[pymethods]
+impl WindowResult {
+    /// ``"ok"``, or ``"deadline"`` when the time budget cut the search short.
+    #[getter]
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.status)
+    }
+    /// The plan ends exactly at the goal.
+    #[getter]
+    fn reached_goal(&self) -> bool {
+        self.doc.reached_goal
+    }
+    /// Segments to fly before planning again.
+    #[getter]
+    fn commit(&self) -> usize {
+        self.doc.commit
+    }
+    #[getter]
+    fn objective_value(&self) -> f64 {
+        self.doc.objective_value
+    }
+    /// Least exact clearance to the obstacles in view, m.
+    #[getter]
+    fn min_clearance(&self) -> f64 {
+        self.doc.min_clearance
+    }
+    /// The segments as documents (control points, times, length, speed).
+    #[getter]
+    fn segments<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.segments)
+    }
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.stats)
+    }
+    #[getter]
+    fn starts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.starts)
+    }
+    /// Control points, shape (n, 3, 2), metres.
+    #[getter]
+    fn control_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        self.chain.control_points(py)
+    }
+    /// Segment start times, shape (n,), seconds.
+    #[getter]
+    fn start_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.chain.start_times(py)
+    }
+    /// The answer as the document the service returns.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc)
+    }
+    /// How many rows :meth:`sample` returns at ``rate_hz`` (0 without segments).
+    fn sample_count(&self, py: Python<'_>, rate_hz: f64) -> PyResult<usize> {
+        self.chain.sample_count(py, rate_hz)
+    }
+    /// Rows (t, x, y, vx, vy, heading_rad): each segment at
+    /// ``ceil(duration * rate_hz)`` evenly spaced times from its start, plus
+    /// the last segment's end. More rows than ``max_samples`` raise
+    /// ``InvalidInputError`` (field ``samples_hz``) before any is made.
+    #[pyo3(signature = (rate_hz, max_samples=None))]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        rate_hz: f64,
+        max_samples: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.chain.sample(py, rate_hz, max_samples)
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "WindowResult(status={:?}, segments={}, reached_goal={}, objective={:.4})",
+            self.doc.status,
+            self.doc.segments.len(),
+            self.doc.reached_goal,
+            self.doc.objective_value
+        )
+    }
+}
+
+/// A whole mission: committed ``segments``, per-window stats, metrics.
+#[pyclass(frozen, module = "uavplan._core")]
+pub struct MissionResult {
+    doc: MissionResponseDoc,
+    chain: Chain,
+}
+
+impl MissionResult {
+    pub fn new(doc: MissionResponseDoc) -> Self {
+        let chain = Chain::new(&doc.segments);
+        MissionResult { doc, chain }
+    }
+}
+
+#[pymethods]
+impl MissionResult {
+    /// How the mission ended: ``"reached_goal"``, ``"no_feasible_plan"``,
+    /// ``"stuck"``, ``"step_budget_exhausted"`` or ``"deadline"``.
+    #[getter]
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.status)
+    }
+    #[getter]
+    fn reached_goal(&self) -> bool {
+        self.doc.reached_goal
+    }
+    /// Why the mission ended short of the goal (``None`` when it arrived).
+    #[getter]
+    fn reason(&self) -> Option<String> {
+        self.doc.reason.clone()
+    }
+    /// ``"receding_horizon"`` or ``"full_knowledge"``.
+    #[getter]
+    fn mode<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.mode)
+    }
+    /// Corridors the stuck detector gave up.
+    #[getter]
+    fn reroutes(&self) -> usize {
+        self.doc.reroutes
+    }
+    /// The committed segments as documents.
+    #[getter]
+    fn segments<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.segments)
+    }
+    /// One record per window.
+    #[getter]
+    fn windows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.windows)
+    }
+    /// length (m), time (s), energy (J), min_clearance (m), segments.
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.metrics)
+    }
+    /// Control points, shape (n, 3, 2), metres.
+    #[getter]
+    fn control_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        self.chain.control_points(py)
+    }
+    /// Segment start times, shape (n,), seconds.
+    #[getter]
+    fn start_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.chain.start_times(py)
+    }
+    /// The answer as the document the service returns.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc)
+    }
+    /// How many rows :meth:`sample` returns at ``rate_hz`` (0 without segments).
+    fn sample_count(&self, py: Python<'_>, rate_hz: f64) -> PyResult<usize> {
+        self.chain.sample_count(py, rate_hz)
+    }
+    /// The committed path's rows (t, x, y, vx, vy, heading_rad); see
+    /// :meth:`WindowResult.sample`.
+    #[pyo3(signature = (rate_hz, max_samples=None))]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        rate_hz: f64,
+        max_samples: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.chain.sample(py, rate_hz, max_samples)
+    }
+    fn __repr__(&self) -> String {
+        let m = &self.doc.metrics;
+        format!(
+            "MissionResult(status={:?}, segments={}, length={:.2} m, time={:.1} s, energy={:.1} J)",
+            self.doc.status, m.segments, m.length, m.time, m.energy
+        )
+    }
+}
