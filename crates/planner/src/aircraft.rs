@@ -103,16 +103,12 @@ impl Aircraft {
     }
 
     pub(crate) fn validate(&self) -> Result<(), crate::PlanError> {
-        let fields = [
-            ("aircraft.air_density", self.air_density),
-            ("aircraft.parasite_area", self.parasite_area),
-            ("aircraft.weight", self.weight),
-            ("aircraft.span", self.span),
-            ("aircraft.oswald_efficiency", self.oswald_efficiency),
-        ];
-        for (name, value) in fields {
-            crate::error::require_positive(name, value)?;
-        }
+        use crate::bounds::{AIR_DENSITY, OSWALD_EFFICIENCY, PARASITE_AREA, SPAN, WEIGHT};
+        AIR_DENSITY.check(self.air_density)?;
+        PARASITE_AREA.check(self.parasite_area)?;
+        WEIGHT.check(self.weight)?;
+        SPAN.check(self.span)?;
+        OSWALD_EFFICIENCY.check(self.oswald_efficiency)?;
         Ok(())
     }
 }

@@ -444,6 +444,14 @@ pub struct DefaultsDoc {
     pub max_viability_tail: usize,
     pub optimal_speed: f64,
     pub optimal_energy_per_metre: f64,
+    /// The bound of every numeric setting, as validation applies it.
+    pub bounds: Vec<crate::bounds::Bound>,
+    /// The window request with every field at its default: the field list
+    /// and defaults that outer layers mirror.
+    pub window_request: WindowRequestDoc,
+    /// The scenario document likewise (its `start`, `goal` and obstacles
+    /// are placeholders a caller always sets).
+    pub scenario: Scenario,
 }
 
 pub fn defaults() -> DefaultsDoc {
@@ -463,5 +471,8 @@ pub fn defaults() -> DefaultsDoc {
         max_viability_tail: crate::horizon::MAX_VIABILITY_TAIL,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
+        bounds: crate::bounds::ALL.to_vec(),
+        window_request: WindowRequestDoc::default(),
+        scenario: Scenario::default(),
     }
 }

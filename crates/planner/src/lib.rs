@@ -5,6 +5,7 @@
 pub mod aircraft;
 pub mod api;
 pub mod bezier;
+pub mod bounds;
 pub mod check;
 pub mod error;
 pub mod guidance;

@@ -62,14 +62,12 @@ impl Limits {
     }
 
     pub(crate) fn validate(&self) -> Result<(), crate::PlanError> {
-        use crate::error::{invalid, require_finite, require_positive};
-        require_positive("limits.segment_time", self.segment_time)?;
-        require_positive("limits.min_length", self.min_length)?;
-        require_positive("limits.max_length", self.max_length)?;
-        require_finite("limits.min_turn_radius", self.min_turn_radius)?;
-        if self.min_turn_radius < 0.0 {
-            return Err(invalid("limits.min_turn_radius", "must be ≥ 0"));
-        }
+        use crate::bounds::{MAX_LENGTH, MIN_LENGTH, MIN_TURN_RADIUS, SEGMENT_TIME};
+        use crate::error::invalid;
+        SEGMENT_TIME.check(self.segment_time)?;
+        MIN_LENGTH.check(self.min_length)?;
+        MAX_LENGTH.check(self.max_length)?;
+        MIN_TURN_RADIUS.check(self.min_turn_radius)?;
         if self.min_length >= self.max_length {
             return Err(invalid(
                 "limits.min_length",
