@@ -33,10 +33,12 @@ impl Default for Aircraft {
 }
 
 impl Aircraft {
+    /// k_p = ρ f / (2W), the coefficient of V² in D(V).
     pub fn parasite_coefficient(&self) -> f64 {
         self.air_density * self.parasite_area / (2.0 * self.weight)
     }
 
+    /// k_i = 2W / (ρ b² π e0), the coefficient of 1/V² in D(V).
     pub fn induced_coefficient(&self) -> f64 {
         2.0 * self.weight
             / (self.air_density
@@ -52,10 +54,12 @@ impl Aircraft {
         self.parasite_coefficient() * v2 + self.induced_coefficient() / v2
     }
 
-    /// The paper's propulsive efficiency η(V), dimensionless.
     /// Airspeed where the paper's η(V) falls to zero, m/s.
     pub const EFFICIENCY_CUTOFF_SPEED: f64 = 20.0;
 
+    /// The paper's propulsive efficiency η(V), dimensionless, at airspeed V
+    /// (m/s). From `EFFICIENCY_CUTOFF_SPEED` up it is a tiny positive
+    /// constant, so D/η stays finite but prohibitive there.
     pub fn efficiency(speed: f64) -> f64 {
         if speed <= 10.0 {
             0.06 * speed

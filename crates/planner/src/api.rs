@@ -39,25 +39,39 @@ pub fn parse<T: for<'de> Deserialize<'de>>(json: &str) -> Result<T, PlanError> {
     })
 }
 
+/// Where the UAV is when the window is planned: a request's `state`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StateDoc {
+    /// Position [x, y], m; must lie outside every obstacle at `time`.
     pub position: [f64; 2],
+    /// Velocity [vx, vy], m/s, non-zero (the aircraft cannot hover); omitted,
+    /// the heading and speed are left free, as at a mission's start.
     #[serde(default)]
     pub velocity: Option<[f64; 2]>,
+    /// Mission time, s: where the moving obstacles are, and when the plan's
+    /// first segment starts. 0 when omitted.
     #[serde(default)]
     pub time: f64,
 }
 
+/// One segment of a path, as answers give it and `warm_start` takes it back.
+/// As a warm-start entry only `control_points` and `start_time` are read
+/// (its duration is `limits.segment_time`); the other fields may be omitted.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SegmentDoc {
+    /// [P0, P1, P2], each [x, y], m: the segment runs from P0 to P2.
     pub control_points: [[f64; 2]; 3],
+    /// Mission time at P0, s.
     #[serde(default)]
     pub start_time: f64,
+    /// Mission time at P2, s.
     #[serde(default)]
     pub end_time: f64,
+    /// Exact arc length, m.
     #[serde(default)]
     pub length: f64,
+    /// Mean speed, length over duration, m/s.
     #[serde(default)]
     pub speed: f64,
 }
@@ -76,6 +90,7 @@ impl SegmentDoc {
         }
     }
 
+    /// The document of a planned segment, its length and mean speed filled in.
     pub fn from_segment(s: &Segment) -> Self {
         SegmentDoc {
             control_points: s.curve.p.map(arr),
@@ -91,19 +106,38 @@ impl SegmentDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WindowRequestDoc {
+    /// Where the UAV is now.
     pub state: StateDoc,
+    /// The mission's goal [x, y], m; must lie outside every static obstacle.
     pub goal: [f64; 2],
+    /// Circles that never move. With `shortest_path` guidance the guide
+    /// routes around every one sent, in view or not (the remembered map).
     pub static_obstacles: Vec<StaticObstacleDoc>,
+    /// Circles moving at constant velocity, positioned at mission time 0.
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
+    /// What the window minimises.
     pub objective: Objective,
+    /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
+    /// m, the segments to plan (1 to 8); only the first is to be flown.
     pub segments: usize,
+    /// How far the aircraft sees, m: obstacles whose boundary stays farther
+    /// than this from `state.position` throughout the window are ignored.
+    /// `None` means `segments` × `limits.max_length`.
     pub field_of_view: Option<f64>,
+    /// Drag and efficiency model; only the energy objective uses it.
     pub aircraft: Aircraft,
+    /// Added to every obstacle radius, m (≥ 0).
     pub safety_margin: f64,
+    /// How many starting guesses the window solves.
     pub start_policy: StartPolicy,
+    /// How the window scores the way from its end to the goal.
     pub guidance: Guidance,
+    /// Prefer plans that end with room to hold (a clear loiter circle at
+    /// their end): a soft preference that costs planning time and objective.
     pub room_to_hold: bool,
+    /// Unscored segments (0 to 3) the window must also find flyable past its
+    /// `segments`, returned as `tail`; 0 is the paper's method.
     pub viability_tail: usize,
     /// The previous window's look-ahead segments (with its tail, if any).
     pub warm_start: Option<Vec<SegmentDoc>>,
@@ -139,25 +173,45 @@ impl Default for WindowRequestDoc {
     }
 }
 
+/// One starting guess the window solved from, and how that solve ended.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StartDoc {
+    /// Which guess it was.
     pub kind: StartKind,
+    /// Segments this solve planned; an arriving solve may plan fewer than
+    /// requested.
     pub segments: usize,
+    /// Its result passed the exact check of every limit and obstacle.
     pub feasible: bool,
+    /// Exact objective of its result, feasible or not, in the objective's
+    /// units (m, s or J), cost-to-go included.
     pub objective: f64,
+    /// SCP iterations this start took.
     pub scp_iterations: usize,
 }
 
+/// The work a window did to find its plan.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct WindowStatsDoc {
+    /// SCP iterations, summed over every start.
     pub scp_iterations: usize,
+    /// Convex subproblems handed to Clarabel.
     pub solves: usize,
+    /// SCP steps rejected, each shrinking the trust region: the subproblem
+    /// failed, or the true merit fell well short of the model's prediction.
     pub rejected_steps: usize,
+    /// Starts solved (the length of `starts`).
     pub starts_tried: usize,
+    /// Starts whose result passed the exact check.
     pub starts_feasible: usize,
+    /// The start whose result is the plan returned.
     pub winning_start: Option<StartKind>,
+    /// Obstacles within the field of view, the only ones the plan was
+    /// checked against.
     pub obstacles_in_view: usize,
+    /// Wall-clock time of the whole window in the core, ms.
     pub solve_time_ms: f64,
+    /// The part of `solve_time_ms` spent inside Clarabel, ms.
     pub solver_time_ms: f64,
 }
 
@@ -172,9 +226,15 @@ pub enum WindowStatus {
     Deadline,
 }
 
+/// The answer to one window that found a plan (`POST /plan`,
+/// `uavplan.plan_window`). Every segment in it, tail included, passed the
+/// exact check against the obstacles in view.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct WindowResponseDoc {
+    /// Whether every start the policy asks for was tried.
     pub status: WindowStatus,
+    /// The planned segments, from `state`: `segments` of them, or possibly
+    /// fewer when the plan arrives. Fly the first `commit`, then plan again.
     pub segments: Vec<SegmentDoc>,
     /// Flyable segments found beyond the plan (`viability_tail`), not scored;
     /// send them back after `segments[1:]` as the next warm start.
@@ -183,21 +243,32 @@ pub struct WindowResponseDoc {
     pub commit: usize,
     /// The plan ends exactly at the goal.
     pub reached_goal: bool,
+    /// The last segment is shorter than ℓ_min: the arrival fallback, used
+    /// only when no full-length arrival exists and the goal is nearer than ℓ_min.
     pub short_last_segment: bool,
     /// The plan reaches the goal or ends with room to hold (a clear loiter
     /// circle at its end); false warns that it may lead into a pocket.
     pub room_to_hold: bool,
+    /// Exact objective of `segments` plus the cost-to-go from their end, in
+    /// the objective's units (m, s or J); the tail is not scored.
     pub objective_value: f64,
+    /// Least exact clearance of the plan and its tail to the obstacles in
+    /// view, grown by `safety_margin`, m; null when none was in view.
     pub min_clearance: f64,
+    /// The work the window did.
     pub stats: WindowStatsDoc,
+    /// Every start solved, in the order tried.
     pub starts: Vec<StartDoc>,
     /// The cost-to-go used: the requested `guidance`, or `paper` when the
     /// guide could not be built within the budget (then `warnings` says so).
     pub guidance: Guidance,
+    /// Anything the planner did other than asked, each naming the option
+    /// and the reason; empty when it did as asked.
     pub warnings: Vec<String>,
 }
 
 impl WindowResponseDoc {
+    /// The answer for a window's plan; `commit` is always 1.
     pub fn from_plan(plan: &WindowPlan) -> Self {
         WindowResponseDoc {
             status: if plan.deadline_reached {
@@ -318,29 +389,54 @@ pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError
     plan_window(&req).map(|p| WindowResponseDoc::from_plan(&p))
 }
 
+/// One window of a mission, as its answer's `windows` lists them; a
+/// full-knowledge mission has one entry for the whole optimisation.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MissionWindowDoc {
+    /// Window number, from 0, in flight order.
     pub index: usize,
+    /// Mission time at which the window was planned, s.
     pub time: f64,
+    /// Whether it planned, flew on along the previous plan, or failed.
     pub outcome: WindowOutcome,
+    /// SCP iterations, summed over every attempt, failed ones included.
     pub scp_iterations: usize,
+    /// Convex subproblems handed to Clarabel, over every attempt.
     pub solves: usize,
+    /// Starts solved, over every attempt.
     pub starts_tried: usize,
+    /// Starts that passed the exact check in the attempt that planned; 0
+    /// when the window found no fresh plan.
     pub starts_feasible: usize,
+    /// The start whose result was kept; `None` when the window found no
+    /// fresh plan.
     pub winning_start: Option<StartKind>,
     /// The plan flown reaches the goal or ends with room to hold.
     pub room_to_hold: Option<bool>,
+    /// Obstacles within the field of view, the only ones the window's plan
+    /// was checked against.
     pub obstacles_in_view: usize,
+    /// Wall-clock time of the window, ms.
     pub wall_time_ms: f64,
+    /// Why the window found no fresh plan (the planner's error); `None`
+    /// when it planned.
     pub reason: Option<String>,
 }
 
+/// Exact measures of the path flown, against every obstacle of the mission,
+/// not only those a window saw.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MetricsDoc {
+    /// Total arc length, m.
     pub length: f64,
+    /// Flight time, s: segments × `limits.segment_time`.
     pub time: f64,
+    /// Energy by the aircraft model at each segment's local speed, J.
     pub energy: f64,
+    /// Least exact clearance to the obstacles' own radii (no safety margin),
+    /// m; negative would mean contact; null when there are no obstacles.
     pub min_clearance: f64,
+    /// Segments flown.
     pub segments: usize,
 }
 
@@ -354,18 +450,29 @@ pub enum MissionMode {
     FullKnowledge,
 }
 
+/// The answer to a whole mission (`POST /missions`, `uavplan.plan_mission`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MissionResponseDoc {
+    /// How the mission ended.
     pub status: MissionStatus,
+    /// `status` is `reached_goal`.
     pub reached_goal: bool,
+    /// Why the mission did not arrive; `None` when it did.
     pub reason: Option<String>,
+    /// How it was planned.
     pub mode: MissionMode,
+    /// The objective it was planned for, the scenario's.
     pub objective: Objective,
     /// Corridors the stuck detector gave up before arriving (or stopping).
     pub reroutes: usize,
+    /// The path flown from the start, one segment per window that flew one
+    /// (with full knowledge, the optimised path).
     pub segments: Vec<SegmentDoc>,
+    /// Every window, in flight order.
     pub windows: Vec<MissionWindowDoc>,
+    /// Exact measures of `segments`.
     pub metrics: MetricsDoc,
+    /// Wall-clock time of planning the whole mission, ms.
     pub wall_time_ms: f64,
 }
 
@@ -431,18 +538,33 @@ pub fn run_mission(
 /// The defaults every layer shows and falls back to.
 #[derive(Debug, Clone, Serialize)]
 pub struct DefaultsDoc {
+    /// What `limits` (and each field of it) is when a document omits it.
     pub limits: Limits,
+    /// What `aircraft` is when omitted: the authors' public constants.
     pub aircraft: Aircraft,
+    /// m when omitted: a scenario's `segments_per_window`, a request's
+    /// `segments`.
     pub segments_per_window: usize,
+    /// The largest `segments_per_window` (a request's `segments`) accepted.
     pub max_segments_per_window: usize,
+    /// What `objective` is when omitted.
     pub objective: Objective,
+    /// What `safety_margin` is when omitted, m.
     pub safety_margin: f64,
+    /// What `start_policy` is when omitted.
     pub start_policy: StartPolicy,
+    /// What `guidance` is when omitted.
     pub guidance: Guidance,
+    /// What `room_to_hold` is when omitted.
     pub room_to_hold: bool,
+    /// What `viability_tail` is when omitted, segments.
     pub viability_tail: usize,
+    /// The longest `viability_tail` accepted, segments.
     pub max_viability_tail: usize,
+    /// V_opt, the airspeed minimising D/η for the default aircraft, m/s.
     pub optimal_speed: f64,
+    /// (D/η)_opt at `optimal_speed`, J/m: what the energy objective charges
+    /// per metre of cost-to-go.
     pub optimal_energy_per_metre: f64,
     /// The bound of every numeric setting, as validation applies it.
     pub bounds: Vec<crate::bounds::Bound>,
@@ -454,6 +576,7 @@ pub struct DefaultsDoc {
     pub scenario: Scenario,
 }
 
+/// The defaults and bounds, as `uavplan.defaults()` returns them.
 pub fn defaults() -> DefaultsDoc {
     let c = PlannerConfig::default();
     let (speed, e) = c.aircraft.optimal_cruise();

@@ -4,6 +4,8 @@
 use crate::quadrature;
 use nalgebra::Vector2;
 
+/// A point or displacement (x, y) in the mission plane, m; also used for
+/// velocities, m/s.
 pub type Vec2 = Vector2<f64>;
 
 /// `a × b`, the z-component of the 3-D cross product.
@@ -14,14 +16,19 @@ pub fn cross(a: &Vec2, b: &Vec2) -> f64 {
 /// B(t) = (1-t)² P0 + 2(1-t)t P1 + t² P2, for t in [0, 1].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuadBezier {
+    /// Control points P0, P1, P2: the curve runs from P0 to P2, tangent to
+    /// P0→P1 at its start and to P1→P2 at its end.
     pub p: [Vec2; 3],
 }
 
 impl QuadBezier {
+    /// The segment with control points P0, P1, P2.
     pub fn new(p0: Vec2, p1: Vec2, p2: Vec2) -> Self {
         QuadBezier { p: [p0, p1, p2] }
     }
 
+    /// B(t) at t in [0, 1]; when flown, t is the fraction of the segment's
+    /// duration elapsed (not of its arc length).
     pub fn point(&self, t: f64) -> Vec2 {
         let [w0, w1, w2] = bernstein(t);
         self.p[0] * w0 + self.p[1] * w1 + self.p[2] * w2

@@ -2,20 +2,38 @@
 
 use thiserror::Error;
 
+/// Why the planner returned no plan. Every entry point answers with one of
+/// these rather than with a path that breaks a limit or touches an obstacle.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum PlanError {
     /// The request itself is unusable; `field` names the offending input.
     #[error("invalid {field}: {reason}")]
-    InvalidInput { field: String, reason: String },
+    InvalidInput {
+        /// Document path of the input, e.g. `limits.min_length` or
+        /// `static_obstacles[2].radius`; `body` when the fault lies in no
+        /// one field (malformed JSON, say).
+        field: String,
+        /// What is wrong with it, for a human.
+        reason: String,
+    },
     /// No plan satisfies every constraint; nothing unsafe is returned.
     #[error("no feasible plan: {reason}")]
-    Infeasible { reason: String },
+    Infeasible {
+        /// What was tried and what stood in the way, for a human.
+        reason: String,
+    },
     /// The caller's time budget ran out before any safe plan was found.
     #[error("deadline: {reason}")]
-    Deadline { reason: String },
+    Deadline {
+        /// What the budget ran out on, for a human.
+        reason: String,
+    },
     /// The solver could not decide (numerical trouble).
     #[error("solver failure: {reason}")]
-    Solver { reason: String },
+    Solver {
+        /// What went wrong, for a human.
+        reason: String,
+    },
 }
 
 /// An `InvalidInput` error naming `field`.

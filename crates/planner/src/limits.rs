@@ -33,10 +33,12 @@ impl Default for Limits {
 }
 
 impl Limits {
+    /// V_min = ℓ_min/Δt, m/s: the mean speed of the shortest segment.
     pub fn min_speed(&self) -> f64 {
         self.min_length / self.segment_time
     }
 
+    /// V_max = ℓ_max/Δt, m/s: the mean speed of the longest segment.
     pub fn max_speed(&self) -> f64 {
         self.max_length / self.segment_time
     }

@@ -6,6 +6,8 @@ use crate::bezier::{QuadBezier, Vec2};
 use crate::quadrature;
 use serde::{Deserialize, Serialize};
 
+/// What a plan minimises (paper eqs. 3–7); documents name it `length`,
+/// `time` or `energy`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Objective {
@@ -19,6 +21,8 @@ pub enum Objective {
 }
 
 impl Objective {
+    /// The objective a document names (`length`, `time`, `energy`); `None`
+    /// for any other string.
     pub fn parse(name: &str) -> Option<Objective> {
         match name {
             "length" => Some(Objective::Length),
@@ -28,6 +32,7 @@ impl Objective {
         }
     }
 
+    /// The document name, as `parse` accepts it.
     pub fn name(&self) -> &'static str {
         match self {
             Objective::Length => "length",
@@ -66,11 +71,16 @@ pub fn energy_density_derivatives(aircraft: &Aircraft, s: f64, duration: f64) ->
 /// What a window's objective needs beyond its segments.
 #[derive(Debug, Clone, Copy)]
 pub struct CostContext {
+    /// Which objective the chain is scored by.
     pub objective: Objective,
+    /// Drag and efficiency model; only the energy objective reads it.
     pub aircraft: Aircraft,
     /// (D/η)_opt, J/m.
     pub optimal_energy_per_metre: f64,
+    /// V_max, m/s: turns the time objective's cost-to-go (m) into seconds.
     pub max_speed: f64,
+    /// Δt, s: the time charged per segment, and the duration that sets each
+    /// segment's speed for the energy objective.
     pub segment_time: f64,
 }
 

@@ -22,18 +22,25 @@ pub struct Obstacle {
 /// per-obstacle reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ObstacleId {
+    /// The list it came from.
     pub kind: ObstacleKind,
+    /// Its position in that list, from 0.
     pub index: usize,
 }
 
+/// The document list an obstacle was given in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObstacleKind {
+    /// `static_obstacles`: never moves.
     Static,
+    /// `dynamic_obstacles`: moves at its constant velocity.
     Dynamic,
 }
 
 impl ObstacleId {
+    /// The obstacle's document path, e.g. `static_obstacles[2]`, as error
+    /// messages name it.
     pub fn field(&self) -> String {
         match self.kind {
             ObstacleKind::Static => format!("static_obstacles[{}]", self.index),
@@ -43,6 +50,7 @@ impl ObstacleId {
 }
 
 impl Obstacle {
+    /// A static obstacle (zero velocity).
     pub fn fixed(center: Vec2, radius: f64) -> Self {
         Obstacle {
             center,
@@ -51,6 +59,7 @@ impl Obstacle {
         }
     }
 
+    /// An obstacle at `center` at mission time 0, moving at `velocity`, m/s.
     pub fn moving(center: Vec2, radius: f64, velocity: Vec2) -> Self {
         Obstacle {
             center,
@@ -59,10 +68,14 @@ impl Obstacle {
         }
     }
 
+    /// Its velocity is exactly zero, whichever list it came from. Only such
+    /// obstacles enter the shortest-path guide, and only they make a goal
+    /// they cover invalid input.
     pub fn is_static(&self) -> bool {
         self.velocity == Vec2::zeros()
     }
 
+    /// Centre at mission time `time` (s), m.
     pub fn position(&self, time: f64) -> Vec2 {
         self.center + self.velocity * time
     }
@@ -118,11 +131,15 @@ impl Obstacle {
 /// Every obstacle a plan must respect, static ones first.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ObstacleField {
+    /// The obstacles, static ones first.
     pub obstacles: Vec<Obstacle>,
+    /// Where each of `obstacles` came from, index for index (same length).
     pub ids: Vec<ObstacleId>,
 }
 
 impl ObstacleField {
+    /// The field of both lists, ids in document order; a static obstacle's
+    /// velocity is set to zero whatever it carried.
     pub fn new(static_obstacles: &[Obstacle], dynamic_obstacles: &[Obstacle]) -> Self {
         let mut field = ObstacleField::default();
         for (i, o) in static_obstacles.iter().enumerate() {
@@ -142,10 +159,12 @@ impl ObstacleField {
         field
     }
 
+    /// Number of obstacles, static and moving.
     pub fn len(&self) -> usize {
         self.obstacles.len()
     }
 
+    /// The field holds no obstacle.
     pub fn is_empty(&self) -> bool {
         self.obstacles.is_empty()
     }

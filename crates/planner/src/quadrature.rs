@@ -8,7 +8,9 @@ use std::sync::OnceLock;
 /// A quadrature rule on [0, 1]: `sum(w_k f(t_k))` approximates `∫₀¹ f`.
 #[derive(Debug, Clone)]
 pub struct Rule {
+    /// Abscissae t_k, all inside (0, 1).
     pub nodes: Vec<f64>,
+    /// Weight w_k of each node, in the order of `nodes`; they sum to 1.
     pub weights: Vec<f64>,
 }
 
@@ -55,6 +57,7 @@ impl Rule {
         Rule { nodes, weights }
     }
 
+    /// `sum(w_k f(t_k))`, the rule's approximation of `∫₀¹ f`.
     pub fn integrate(&self, f: impl Fn(f64) -> f64) -> f64 {
         self.nodes
             .iter()

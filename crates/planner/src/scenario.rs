@@ -13,19 +13,27 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+/// A circle that never moves, as `static_obstacles` lists them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StaticObstacleDoc {
+    /// Centre [x, y], m.
     pub center: [f64; 2],
+    /// Radius, m, > 0; `safety_margin` is added on top.
     pub radius: f64,
 }
 
+/// A circle moving in a straight line at constant velocity, as
+/// `dynamic_obstacles` lists them: its centre at mission time t is
+/// `center + velocity · t`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DynamicObstacleDoc {
     /// Centre at mission time 0.
     pub center: [f64; 2],
+    /// Radius, m, > 0; `safety_margin` is added on top.
     pub radius: f64,
+    /// Velocity [vx, vy], m/s; [0, 0] makes it a static obstacle in effect.
     pub velocity: [f64; 2],
 }
 
@@ -33,22 +41,47 @@ pub struct DynamicObstacleDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Scenario {
+    /// A label for reports and benchmarks; the planner ignores it.
     pub name: Option<String>,
+    /// Where the mission starts [x, y], m, at mission time 0; must lie
+    /// outside every obstacle.
     pub start: [f64; 2],
+    /// Where the path must end [x, y], m; must lie outside every static
+    /// obstacle (grown by `safety_margin`).
     pub goal: [f64; 2],
+    /// Velocity at the start [vx, vy], m/s, non-zero; `None` leaves the
+    /// initial heading and speed to the planner.
     pub start_velocity: Option<[f64; 2]>,
+    /// Circles that never move.
     pub static_obstacles: Vec<StaticObstacleDoc>,
+    /// Circles moving at constant velocity from mission time 0.
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
+    /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
+    /// m, the segments planned per window (1 to 8); only the first is flown.
     pub segments_per_window: usize,
+    /// What each window minimises.
     pub objective: Objective,
+    /// Drag and efficiency model; only the energy objective uses it.
     pub aircraft: Aircraft,
+    /// How far the aircraft sees, m: a window ignores obstacles whose
+    /// boundary stays farther than this from its start throughout it.
+    /// `None` means m·ℓ_max.
     pub field_of_view: Option<f64>,
+    /// Added to every obstacle radius, m (≥ 0).
     pub safety_margin: f64,
+    /// How many starting guesses each window solves.
     pub start_policy: StartPolicy,
+    /// How a window scores the way from its end to the goal.
     pub guidance: Guidance,
+    /// Prefer plans that end with room to hold (a clear loiter circle at
+    /// their end): a soft preference that costs planning time and objective.
     pub room_to_hold: bool,
+    /// Unscored segments (0 to 3) each window must also find flyable past
+    /// its m against the obstacles in view; 0 is the paper's method.
     pub viability_tail: usize,
+    /// Windows before the mission gives up (`step_budget_exhausted`); `None`
+    /// picks a bound from the straight-line distance.
     pub max_steps: Option<usize>,
 }
 
@@ -117,6 +150,8 @@ fn circles_at(centres: &[Vec2], radius: f64) -> Vec<StaticObstacleDoc> {
 }
 
 impl Scenario {
+    /// Both obstacle lists as one field, static first, each obstacle keeping
+    /// its list and index for error messages.
     pub fn field(&self) -> ObstacleField {
         let statics: Vec<Obstacle> = self
             .static_obstacles
@@ -131,6 +166,8 @@ impl Scenario {
         ObstacleField::new(&statics, &dynamics)
     }
 
+    /// The planner settings the scenario names; the SCP settings, which the
+    /// document does not carry, at their defaults.
     pub fn config(&self) -> PlannerConfig {
         PlannerConfig {
             limits: self.limits,
@@ -147,6 +184,7 @@ impl Scenario {
         }
     }
 
+    /// The mission to plan; not validated here (planning validates it).
     pub fn mission(&self) -> Mission {
         Mission {
             start: v(self.start),
