@@ -119,7 +119,7 @@ pub struct WindowRequestDoc {
     pub objective: Objective,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
-    /// m, the segments to plan (1 to 8); only the first is to be flown.
+    /// m, the segments to plan (bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is to be flown.
     pub segments: usize,
     /// How far the aircraft sees, m: obstacles whose boundary stays farther
     /// than this from `state.position` throughout the window are ignored.
@@ -136,7 +136,7 @@ pub struct WindowRequestDoc {
     /// Prefer plans that end with room to hold (a clear loiter circle at
     /// their end): a soft preference that costs planning time and objective.
     pub room_to_hold: bool,
-    /// Unscored segments (0 to 3) the window must also find flyable past its
+    /// Unscored segments (bounds: `bounds::VIABILITY_TAIL`) the window must also find flyable past its
     /// `segments`, returned as `tail`; 0 is the paper's method.
     pub viability_tail: usize,
     /// The previous window's look-ahead segments (with its tail, if any).

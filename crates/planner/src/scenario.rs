@@ -58,7 +58,7 @@ pub struct Scenario {
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
-    /// m, the segments planned per window (1 to 8); only the first is flown.
+    /// m, the segments planned per window (bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is flown.
     pub segments_per_window: usize,
     /// What each window minimises.
     pub objective: Objective,
@@ -77,7 +77,7 @@ pub struct Scenario {
     /// Prefer plans that end with room to hold (a clear loiter circle at
     /// their end): a soft preference that costs planning time and objective.
     pub room_to_hold: bool,
-    /// Unscored segments (0 to 3) each window must also find flyable past
+    /// Unscored segments (bounds: `bounds::VIABILITY_TAIL`) each window must also find flyable past
     /// its m against the obstacles in view; 0 is the paper's method.
     pub viability_tail: usize,
     /// Windows before the mission gives up (`step_budget_exhausted`); `None`
