@@ -1,0 +1,139 @@
+//! The solve phase of a window: SCP from each start in turn within the time
+//! budget, keeping the best feasible plan, those that end with room to hold
+//! ranked first when asked.
+
+use super::{StartKind, StartReport};
+use crate::bezier::{QuadBezier, Vec2};
+use crate::scp::{ScpStats, Solver, WindowProblem};
+use std::time::Instant;
+
+/// Whether the chain ends where the aircraft could hold: a circle of the
+/// loiter radius, tangent to the final heading on either side, clear of every
+/// static obstacle in view. A plan that ends without one may have flown into
+/// a pocket that no later window can leave, so among the starts solved such
+/// plans are kept only when no other is feasible. A heuristic, not a proof of recursive
+/// feasibility: moving obstacles and unseen ones are not considered.
+fn ends_with_room_to_hold(
+    curves: &[QuadBezier],
+    obstacles: &[crate::Obstacle],
+    radius: f64,
+) -> bool {
+    let Some(last) = curves.last() else {
+        return true;
+    };
+    let d = last.derivative(1.0);
+    if d.norm() < 1e-9 {
+        return false;
+    }
+    let normal = Vec2::new(-d.y, d.x) / d.norm();
+    [1.0, -1.0].iter().any(|side| {
+        let centre = last.p[2] + normal * (side * radius);
+        obstacles
+            .iter()
+            .filter(|o| o.is_static())
+            .all(|o| (o.center - centre).norm() >= o.radius + radius)
+    })
+}
+
+/// The best feasible plan found so far.
+pub(super) struct Best {
+    pub curves: Vec<QuadBezier>,
+    /// Ranks as safe: holds, or the preference is off.
+    pub safe: bool,
+    /// Terminal, or ends with room to hold (see `ends_with_room_to_hold`).
+    pub holds: bool,
+    pub objective: f64,
+    pub kind: StartKind,
+    /// Segments before the viability tail.
+    pub planned: usize,
+    pub terminal: bool,
+    pub short_last: bool,
+    pub min_clearance: f64,
+}
+
+/// What a window's search has found so far, over every start it solved.
+pub(super) struct Search {
+    deadline: Option<Instant>,
+    /// Radius of the holding circle that `room_to_hold` checks.
+    loiter: f64,
+    pub best: Option<Best>,
+    pub reports: Vec<StartReport>,
+    pub stats: ScpStats,
+    pub deadline_reached: bool,
+}
+
+impl Search {
+    /// Nothing found yet; every solve stops at `deadline`.
+    pub fn new(deadline: Option<Instant>, loiter: f64) -> Self {
+        Search {
+            deadline,
+            loiter,
+            best: None,
+            reports: Vec::new(),
+            stats: ScpStats::default(),
+            deadline_reached: false,
+        }
+    }
+
+    /// A plan that ranks as safe is in hand.
+    pub fn settled(&self) -> bool {
+        self.best.as_ref().is_some_and(|b| b.safe)
+    }
+
+    /// Solves `problem` from each start in turn, keeping the best feasible
+    /// plan; `stop_at_first` ends at the first one that ranks as safe.
+    pub fn solve(
+        &mut self,
+        problem: &WindowProblem,
+        starts: Vec<(StartKind, Vec<f64>)>,
+        stop_at_first: bool,
+        prefer_hold: bool,
+    ) {
+        for (kind, z0) in starts {
+            if self.deadline.is_some_and(|d| Instant::now() >= d) {
+                self.deadline_reached = true;
+                return;
+            }
+            let outcome = Solver::new(problem).receding().run(z0, self.deadline);
+            self.stats.absorb(&outcome.stats);
+            let feasible = outcome.verdict.is_feasible();
+            let holds = feasible
+                && (problem.terminal
+                    || ends_with_room_to_hold(
+                        problem.scored(&outcome.curves),
+                        problem.obstacles,
+                        self.loiter,
+                    ));
+            // Without the preference every feasible plan ranks as if it held.
+            let safe = holds || (feasible && !prefer_hold);
+            // Compare across arrival choices on the exact objective; the time
+            // objective of an arriving window is its segment count.
+            self.reports.push(StartReport {
+                kind,
+                segments: problem.segments,
+                feasible,
+                objective: outcome.objective,
+                stats: outcome.stats,
+            });
+            let better = |b: &Best| {
+                (safe && !b.safe) || (safe == b.safe && outcome.objective < b.objective - 1e-12)
+            };
+            if feasible && self.best.as_ref().is_none_or(better) {
+                self.best = Some(Best {
+                    curves: outcome.curves,
+                    safe,
+                    holds,
+                    objective: outcome.objective,
+                    kind,
+                    planned: problem.segments,
+                    terminal: problem.terminal,
+                    short_last: problem.short_last,
+                    min_clearance: outcome.verdict.min_clearance,
+                });
+                if stop_at_first && safe {
+                    return;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,100 @@
+//! The see phase of a window: the obstacles in its field of view, and the
+//! guide its cost-to-go follows (the caller's remembered map, or one built
+//! from the request's static obstacles, cached across windows).
+
+use super::WindowRequest;
+use crate::bezier::Vec2;
+use crate::guidance::{Circle, Guidance, GuideCache, GuideMap};
+use crate::obstacles::ObstacleField;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What a window sees.
+pub(super) struct Sight<'a> {
+    /// The obstacles in view, grown by the safety margin.
+    pub view: ObstacleField,
+    /// The caller's guide (the remembered map).
+    given: Option<&'a GuideMap>,
+    /// The guide built for this window when the caller gave none.
+    built: Option<Arc<GuideMap>>,
+    /// Why the window scores by the straight line although asked to follow
+    /// a guide.
+    pub warning: Option<String>,
+}
+
+impl Sight<'_> {
+    /// The guide the window's cost-to-go follows; `None` for the straight line.
+    pub fn guide(&self) -> Option<&GuideMap> {
+        self.given.or(self.built.as_deref())
+    }
+}
+
+/// Looks from the request's state: the obstacles that come within the field
+/// of view over the window and its tail, and the guide.
+pub(super) fn see<'a>(req: &WindowRequest<'a>) -> Sight<'a> {
+    let config = req.config;
+    let view = req.field.in_view(
+        req.state.position,
+        req.state.time,
+        (config.segments_per_window + config.viability_tail) as f64 * config.limits.segment_time,
+        config.field_of_view(),
+        config.safety_margin,
+    );
+    let mut sight = Sight {
+        view,
+        given: None,
+        built: None,
+        warning: None,
+    };
+    match (config.guidance, req.guide) {
+        (Guidance::Paper, _) => {}
+        (Guidance::ShortestPath, Some(g)) => sight.given = Some(g),
+        (Guidance::ShortestPath, None) => {
+            sight.built = own_guide(req);
+            if sight.built.is_none() {
+                sight.warning = Some(format!(
+                    "guidance: the shortest-path guide over {} static obstacles could not be built within half the time budget; this window scores the way to the goal by the straight line (guidance \"paper\")",
+                    req.field.obstacles.iter().filter(|o| o.is_static()).count()
+                ));
+            }
+        }
+    }
+    sight
+}
+
+/// The guide around the request's static obstacles, from the cache or built;
+/// `None` when it could not be built in time.
+fn own_guide(req: &WindowRequest) -> Option<Arc<GuideMap>> {
+    // At most half of what is left of the budget, so that a map too
+    // large to route in time still leaves time for the window.
+    let half = req.deadline.map(|d| {
+        let now = Instant::now();
+        now + d.saturating_duration_since(now) / 2
+    });
+    WINDOW_GUIDES.get_or_build(
+        req.goal,
+        guide_circles(req.field, req.config.safety_margin),
+        half,
+    )
+}
+
+/// The guide around every static obstacle of `field` (grown by `margin`).
+pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
+    GuideMap::new(goal, guide_circles(field, margin))
+}
+
+fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
+    field
+        .obstacles
+        .iter()
+        .filter(|o| o.is_static())
+        .map(|o| Circle {
+            center: o.center,
+            radius: o.radius + margin,
+        })
+        .collect()
+}
+
+/// The guides windows built for themselves (no remembered map given),
+/// shared by every caller in the process.
+pub static WINDOW_GUIDES: GuideCache = GuideCache::new(16, 2000);
