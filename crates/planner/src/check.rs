@@ -110,43 +110,8 @@ pub fn check_chain(
     let mut min_clearance = f64::INFINITY;
     let dt = limits.segment_time;
     for (i, c) in curves.iter().enumerate() {
-        let length = c.arc_length();
-        let last = i + 1 == curves.len();
-        if length < limits.min_length - tol.length && !(short_last && last) {
-            violations.push(Violation::TooShort { segment: i, length });
-        }
-        if length > limits.max_length + tol.length {
-            violations.push(Violation::TooLong { segment: i, length });
-        }
-        let kappa = c.max_curvature();
-        if limits.min_turn_radius > 0.0
-            && kappa * limits.min_turn_radius > 1.0 + tol.curvature_relative
-        {
-            violations.push(Violation::TooTight {
-                segment: i,
-                radius: 1.0 / kappa,
-            });
-        }
-        if limits.instantaneous_speed_limits {
-            // |B'| is the norm of an affine function: its maximum is at an end
-            // and its minimum at the slowest parameter.
-            let fastest = c.derivative(0.0).norm().max(c.derivative(1.0).norm()) / dt;
-            let slowest = c.derivative(c.slowest_parameter()).norm() / dt;
-            if fastest > limits.max_speed() * (1.0 + tol.curvature_relative) {
-                violations.push(Violation::TooFast {
-                    segment: i,
-                    speed: fastest,
-                });
-            }
-            if slowest < limits.min_speed() * (1.0 - tol.curvature_relative)
-                && !(short_last && last)
-            {
-                violations.push(Violation::TooSlow {
-                    segment: i,
-                    speed: slowest,
-                });
-            }
-        }
+        let exempt = short_last && i + 1 == curves.len();
+        check_shape(i, c, limits, exempt, tol, &mut violations);
         let t0 = start_time + i as f64 * dt;
         for (j, o) in obstacles.iter().enumerate() {
             let clearance = o.clearance(c, t0, dt);
@@ -171,5 +136,52 @@ pub fn check_chain(
     Verdict {
         violations,
         min_clearance,
+    }
+}
+
+/// The limits on segment `i` alone: its length, turn radius and, when
+/// asked, its instantaneous speeds. `exempt` is the short last segment,
+/// allowed below ℓ_min and the least speed.
+fn check_shape(
+    i: usize,
+    c: &QuadBezier,
+    limits: &Limits,
+    exempt: bool,
+    tol: &Tolerance,
+    violations: &mut Vec<Violation>,
+) {
+    let length = c.arc_length();
+    if length < limits.min_length - tol.length && !exempt {
+        violations.push(Violation::TooShort { segment: i, length });
+    }
+    if length > limits.max_length + tol.length {
+        violations.push(Violation::TooLong { segment: i, length });
+    }
+    let kappa = c.max_curvature();
+    if limits.min_turn_radius > 0.0 && kappa * limits.min_turn_radius > 1.0 + tol.curvature_relative
+    {
+        violations.push(Violation::TooTight {
+            segment: i,
+            radius: 1.0 / kappa,
+        });
+    }
+    if limits.instantaneous_speed_limits {
+        // |B'| is the norm of an affine function: its maximum is at an end
+        // and its minimum at the slowest parameter.
+        let dt = limits.segment_time;
+        let fastest = c.derivative(0.0).norm().max(c.derivative(1.0).norm()) / dt;
+        let slowest = c.derivative(c.slowest_parameter()).norm() / dt;
+        if fastest > limits.max_speed() * (1.0 + tol.curvature_relative) {
+            violations.push(Violation::TooFast {
+                segment: i,
+                speed: fastest,
+            });
+        }
+        if slowest < limits.min_speed() * (1.0 - tol.curvature_relative) && !exempt {
+            violations.push(Violation::TooSlow {
+                segment: i,
+                speed: slowest,
+            });
+        }
     }
 }
