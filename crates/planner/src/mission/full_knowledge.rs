@@ -1,0 +1,187 @@
+//! The full-knowledge optimisation of a whole mission at once (the paper's
+//! sec. III.D comparison), started from the receding-horizon mission.
+
+use super::{plan_mission, Mission, MissionResult, MissionStatus, WindowOutcome, WindowReport};
+use crate::bezier::{QuadBezier, Vec2};
+use crate::horizon::{timed_segments, StartKind};
+use crate::objectives::Objective;
+use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
+use crate::{Obstacle, PlanError};
+use std::time::Instant;
+
+/// Optimises the whole mission at once with every obstacle known (the
+/// paper's sec. III.D comparison). It starts from the receding-horizon
+/// mission and tries its segment count n, one fewer, and two fewer for the
+/// time objective or one more for the others; the best exact objective
+/// among feasible results wins, the receding-horizon chain when none is.
+pub fn plan_full_knowledge(
+    mission: &Mission,
+    deadline: Option<Instant>,
+) -> Result<MissionResult, PlanError> {
+    let began = Instant::now();
+    let receding = plan_mission(mission, deadline)?;
+    if !receding.reached_goal() {
+        return Ok(MissionResult {
+            reason: Some(format!(
+                "full knowledge starts from the receding-horizon mission, which did not arrive: {}",
+                receding.reason.clone().unwrap_or_default()
+            )),
+            wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+            ..receding
+        });
+    }
+    let inflated = mission.inflated_obstacles();
+    let rh_curves: Vec<QuadBezier> = receding.segments.iter().map(|s| s.curve).collect();
+    let (curves, stats) = match best_whole_chain(mission, &inflated, &rh_curves, deadline) {
+        Some(best) => best,
+        // The receding-horizon mission is itself a feasible full plan.
+        None => (rh_curves, ScpStats::default()),
+    };
+    Ok(whole_mission(
+        mission,
+        &curves,
+        stats,
+        inflated.len(),
+        began,
+    ))
+}
+
+/// The segment counts tried from the receding-horizon mission's n.
+fn segment_counts(objective: Objective, n: usize) -> Vec<usize> {
+    if objective == Objective::Time {
+        vec![n, n.saturating_sub(1), n.saturating_sub(2)]
+    } else {
+        vec![n, n.saturating_sub(1), n + 1]
+    }
+}
+
+/// The feasible chain of least exact objective over the segment counts
+/// tried, each solved from the receding-horizon chain `rh_curves`.
+fn best_whole_chain(
+    mission: &Mission,
+    inflated: &[Obstacle],
+    rh_curves: &[QuadBezier],
+    deadline: Option<Instant>,
+) -> Option<(Vec<QuadBezier>, ScpStats)> {
+    let config = &mission.config;
+    let short_last = rh_curves
+        .last()
+        .is_some_and(|c| c.arc_length() < config.limits.min_length);
+    let n = rh_curves.len();
+    let settings = ScpSettings {
+        max_iterations: 200,
+        ..config.scp
+    };
+    let mut best: Option<(f64, Vec<QuadBezier>, ScpStats)> = None;
+    for count in segment_counts(config.objective, n)
+        .into_iter()
+        .filter(|&c| c >= 1)
+    {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            break;
+        }
+        let problem = whole_problem(mission, inflated, count, short_last, settings);
+        let z0 = if count == n {
+            problem.decision_vector(rh_curves)
+        } else {
+            resampled_guess(&problem, rh_curves, count)
+        };
+        let outcome = Solver::new(&problem).run(z0, deadline);
+        if outcome.verdict.is_feasible() && best.as_ref().is_none_or(|b| outcome.objective < b.0) {
+            best = Some((outcome.objective, outcome.curves, outcome.stats));
+        }
+    }
+    best.map(|(_, curves, stats)| (curves, stats))
+}
+
+/// The whole mission as one terminal problem of `count` segments against
+/// every obstacle.
+fn whole_problem<'a>(
+    mission: &Mission,
+    inflated: &'a [Obstacle],
+    count: usize,
+    short_last: bool,
+    settings: ScpSettings,
+) -> WindowProblem<'a> {
+    let config = &mission.config;
+    let dt = config.limits.segment_time;
+    WindowProblem {
+        start: mission.start,
+        start_tangent: mission.start_velocity.map(|v| v * (0.5 * dt)),
+        start_time: 0.0,
+        segments: count,
+        tail: 0,
+        goal: mission.goal,
+        terminal: true,
+        guide: None,
+        loiter_radius: None,
+        short_last,
+        obstacles: inflated,
+        limits: config.limits,
+        cost: config.cost(),
+        settings,
+    }
+}
+
+/// The decision vector of `count` segments laid along the receding-horizon
+/// chain (its free first control point halfway to the first resampled point
+/// when no start velocity is given).
+fn resampled_guess(problem: &WindowProblem, rh_curves: &[QuadBezier], count: usize) -> Vec<f64> {
+    let pts = resample(rh_curves, count);
+    let mut z = Vec::new();
+    if problem.start_tangent.is_none() {
+        let p1 = rh_curves[0].p[0] + (pts[0] - rh_curves[0].p[0]) * 0.5;
+        z.extend([p1.x, p1.y]);
+    }
+    for p in &pts[..count - 1] {
+        z.extend([p.x, p.y]);
+    }
+    z
+}
+
+/// The whole-mission result of one planned chain: a single window that
+/// saw every obstacle.
+fn whole_mission(
+    mission: &Mission,
+    curves: &[QuadBezier],
+    stats: ScpStats,
+    obstacles: usize,
+    began: Instant,
+) -> MissionResult {
+    let segments = timed_segments(curves, 0.0, mission.config.limits.segment_time);
+    let wall = began.elapsed().as_secs_f64() * 1e3;
+    MissionResult {
+        status: MissionStatus::ReachedGoal,
+        reason: None,
+        reroutes: 0,
+        metrics: mission.metrics(&segments),
+        windows: vec![WindowReport {
+            index: 0,
+            time: 0.0,
+            outcome: WindowOutcome::Planned,
+            stats,
+            starts_tried: 1,
+            starts_feasible: 1,
+            winning_start: Some(StartKind::Previous),
+            room_to_hold: None,
+            obstacles_in_view: obstacles,
+            wall_time_ms: wall,
+            reason: None,
+        }],
+        segments,
+        wall_time_ms: wall,
+    }
+}
+
+/// The guess for a chain of `n` segments along an existing path: its
+/// positions at n equal steps of its own parameter.
+fn resample(curves: &[QuadBezier], n: usize) -> Vec<Vec2> {
+    let total = curves.len() as f64;
+    (1..=n)
+        .map(|j| {
+            let s = total * j as f64 / n as f64;
+            let i = (s.floor() as usize).min(curves.len() - 1);
+            curves[i].point(s - i as f64)
+        })
+        .collect()
+}

@@ -1,0 +1,168 @@
+//! The map memory of a mission: the static obstacles seen so far, and the
+//! guide built around them and the corridors given up.
+
+use super::Mission;
+use crate::bezier::Vec2;
+use crate::guidance::{Circle, Guidance, GuideMap};
+use crate::horizon::State;
+use std::time::Instant;
+
+/// What the aircraft has seen so far: every static obstacle that has come
+/// into view, and the guide built around them (with shortest-path guidance).
+/// The guide is rebuilt only when something new appears.
+pub(super) struct MapMemory<'m> {
+    mission: &'m Mission,
+    seen: Vec<bool>,
+    /// Corridors given up by re-routing: circles in the guide only, never
+    /// constraints on the path.
+    excluded: Vec<Circle>,
+    pub guide: Option<GuideMap>,
+    /// The mission's deadline, which also bounds rebuilding the guide.
+    deadline: Option<Instant>,
+}
+
+impl<'m> MapMemory<'m> {
+    pub fn new(mission: &'m Mission, deadline: Option<Instant>) -> Self {
+        MapMemory {
+            mission,
+            seen: vec![false; mission.field.len()],
+            excluded: Vec::new(),
+            guide: None,
+            deadline,
+        }
+    }
+
+    /// Distance to go: along the guide when there is one, else straight.
+    pub fn distance_to_go(&self, x: Vec2) -> f64 {
+        self.guide
+            .as_ref()
+            .and_then(|g| g.cost_to_go(x))
+            .map_or((self.mission.goal - x).norm(), |t| t.distance_from(x))
+    }
+
+    /// Gives up the corridor the guide leads into from `x`: a circle on the
+    /// guide's first leg, `reach` ahead at most, so the guide takes the
+    /// next-best way round. False when there is nothing to give up (no
+    /// guide, or the goal itself lies ahead).
+    pub fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool {
+        let Some(to_go) = self.guide.as_ref().and_then(|g| g.cost_to_go(x)) else {
+            return false;
+        };
+        let leg = to_go.waypoint - x;
+        let ahead = leg.norm().min(reach);
+        if ahead < 1.0 {
+            return false;
+        }
+        let blocker = Circle {
+            center: x + leg * (ahead / leg.norm()),
+            radius: 0.5 * ahead,
+        };
+        if (self.mission.goal - blocker.center).norm() <= blocker.radius + 1.0 {
+            return false;
+        }
+        self.excluded.push(blocker);
+        self.rebuild();
+        true
+    }
+
+    fn rebuild(&mut self) {
+        let margin = self.mission.config.safety_margin;
+        let remembered: Vec<Circle> = self
+            .mission
+            .field
+            .obstacles
+            .iter()
+            .zip(&self.seen)
+            .filter(|(_, seen)| **seen)
+            .map(|(o, _)| Circle {
+                center: o.center,
+                radius: o.radius + margin,
+            })
+            .chain(self.excluded.iter().copied())
+            .collect();
+        // The map only grows, so the guide is extended by what is new rather
+        // than built again. Out of time, the old guide stays: the mission
+        // loop stops at its next deadline check anyway.
+        let rebuilt = match &self.guide {
+            Some(guide) => {
+                let key = |c: &Circle| {
+                    [
+                        c.center.x.to_bits(),
+                        c.center.y.to_bits(),
+                        c.radius.to_bits(),
+                    ]
+                };
+                let known: std::collections::HashSet<[u64; 3]> =
+                    guide.circles().iter().map(key).collect();
+                let added = remembered
+                    .into_iter()
+                    .filter(|c| !known.contains(&key(c)))
+                    .collect();
+                guide.extended(added, self.deadline)
+            }
+            None => GuideMap::build(self.mission.goal, remembered, self.deadline),
+        };
+        if let Some(guide) = rebuilt {
+            self.guide = Some(guide);
+        }
+    }
+
+    /// Takes in what is in view from `state`; true when the map grew (the
+    /// guide's distances then jump up, which is not a lack of progress).
+    pub fn observe(&mut self, state: &State) -> bool {
+        let config = &self.mission.config;
+        if config.guidance != Guidance::ShortestPath {
+            return false;
+        }
+        let field = &self.mission.field;
+        let view = field.in_view(
+            state.position,
+            state.time,
+            config.segments_per_window as f64 * config.limits.segment_time,
+            config.field_of_view(),
+            0.0,
+        );
+        let mut grew = self.guide.is_none();
+        for id in &view.ids {
+            if let Some(k) = field.ids.iter().position(|x| x == id) {
+                if field.obstacles[k].is_static() && !self.seen[k] {
+                    self.seen[k] = true;
+                    grew = true;
+                }
+            }
+        }
+        if grew {
+            self.rebuild();
+        }
+        grew
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn giving_up_a_corridor_sends_the_guide_the_next_best_way() {
+        let mut s = Scenario::wall_with_gap(8.0);
+        s.guidance = Guidance::ShortestPath;
+        let mission = s.mission();
+        let mut memory = MapMemory::new(&mission, None);
+        let x = Vec2::new(35.0, 35.0);
+        memory.observe(&State {
+            position: x,
+            velocity: None,
+            time: 0.0,
+        });
+        let before = memory.distance_to_go(x);
+        let first_leg = memory.guide.as_ref().and_then(|g| g.cost_to_go(x));
+        assert!(memory.exclude_corridor(x, 20.0));
+        let after = memory.distance_to_go(x);
+        let new_leg = memory.guide.as_ref().and_then(|g| g.cost_to_go(x));
+        assert!(after > before + 1.0, "{after} vs {before}");
+        assert_ne!(first_leg.map(|t| t.waypoint), new_leg.map(|t| t.waypoint));
+        // The blocker is for the guide only: the mission's obstacles are as sent.
+        assert_eq!(mission.field.len(), s.static_obstacles.len());
+    }
+}

@@ -1,0 +1,204 @@
+//! The receding-horizon mission (fly one segment, plan again) and the
+//! full-knowledge optimisation of a whole mission at once. A mission runs
+//! as a state machine (`run`) that remembers what it has seen (`memory`)
+//! and watches its progress (`stuck`).
+
+mod full_knowledge;
+mod memory;
+mod run;
+mod stuck;
+
+pub use full_knowledge::plan_full_knowledge;
+pub use stuck::StuckSettings;
+
+use crate::bezier::{QuadBezier, Vec2};
+use crate::check::{check_chain, Tolerance};
+use crate::error::{invalid, require_finite_point};
+use crate::horizon::{PlannerConfig, Segment, StartKind};
+use crate::objectives::segment_energy;
+use crate::obstacles::ObstacleField;
+use crate::scp::ScpStats;
+use crate::{Obstacle, PlanError};
+use run::{Ending, MissionRun};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// A whole mission: where from, where to, what is in the way, how to fly.
+#[derive(Debug, Clone)]
+pub struct Mission {
+    pub start: Vec2,
+    pub goal: Vec2,
+    /// `None` leaves the initial heading and speed to the planner.
+    pub start_velocity: Option<Vec2>,
+    pub field: ObstacleField,
+    pub config: PlannerConfig,
+    /// Windows before the mission gives up; `None` picks a bound from the
+    /// straight-line distance.
+    pub max_steps: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionStatus {
+    /// The last committed segment ends exactly at the goal.
+    ReachedGoal,
+    /// A window found no safe plan and no earlier plan was left to fly.
+    NoFeasiblePlan,
+    /// The distance to the goal stopped shrinking for many windows.
+    Stuck,
+    StepBudgetExhausted,
+    /// The caller's time budget ran out.
+    Deadline,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowOutcome {
+    /// A fresh plan was found and its first segment flown.
+    Planned,
+    /// No fresh plan; the previous window's next segment, still clear of
+    /// everything now in view, was flown instead.
+    FlewPreviousPlan,
+    Failed,
+}
+
+/// Per-window record of a mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowReport {
+    pub index: usize,
+    pub time: f64,
+    pub outcome: WindowOutcome,
+    pub stats: ScpStats,
+    pub starts_tried: usize,
+    pub starts_feasible: usize,
+    pub winning_start: Option<StartKind>,
+    /// The plan flown reaches the goal or ends with room to hold.
+    pub room_to_hold: Option<bool>,
+    pub obstacles_in_view: usize,
+    pub wall_time_ms: f64,
+    pub reason: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MissionMetrics {
+    pub length: f64,
+    pub time: f64,
+    pub energy: f64,
+    /// Exact least clearance to every obstacle of the mission, m.
+    pub min_clearance: f64,
+    pub segments: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissionResult {
+    pub status: MissionStatus,
+    pub reason: Option<String>,
+    /// Corridors the stuck detector gave up (shortest-path guidance only).
+    pub reroutes: usize,
+    pub segments: Vec<Segment>,
+    pub windows: Vec<WindowReport>,
+    pub metrics: MissionMetrics,
+    pub wall_time_ms: f64,
+}
+
+impl MissionResult {
+    pub fn reached_goal(&self) -> bool {
+        self.status == MissionStatus::ReachedGoal
+    }
+}
+
+impl Mission {
+    pub fn validate(&self) -> Result<(), PlanError> {
+        self.config.validate()?;
+        require_finite_point("start", &self.start)?;
+        require_finite_point("goal", &self.goal)?;
+        if let Some(v) = self.start_velocity {
+            require_finite_point("start_velocity", &v)?;
+            if v.norm() < 1e-9 {
+                return Err(invalid(
+                    "start_velocity",
+                    "must be non-zero; omit it to leave the heading free",
+                ));
+            }
+        }
+        self.field.validate()?;
+        if let Some(id) = self.field.covering(self.start, 0.0) {
+            return Err(invalid("start", format!("lies inside {}", id.field())));
+        }
+        for (o, id) in self.field.obstacles.iter().zip(&self.field.ids) {
+            if o.is_static()
+                && (o.center - self.goal).norm() <= o.radius + self.config.safety_margin
+            {
+                return Err(invalid("goal", format!("lies inside {}", id.field())));
+            }
+        }
+        Ok(())
+    }
+
+    fn step_budget(&self) -> usize {
+        self.max_steps.unwrap_or_else(|| {
+            let d = (self.goal - self.start).norm();
+            (4.0 * d / self.config.limits.min_length).ceil() as usize + 40
+        })
+    }
+
+    /// Every obstacle of the mission, grown by the safety margin.
+    fn inflated_obstacles(&self) -> Vec<Obstacle> {
+        self.field
+            .obstacles
+            .iter()
+            .map(|o| Obstacle {
+                radius: o.radius + self.config.safety_margin,
+                ..*o
+            })
+            .collect()
+    }
+
+    /// Exact metrics of a flown chain against every obstacle of the mission.
+    pub fn metrics(&self, segments: &[Segment]) -> MissionMetrics {
+        let curves: Vec<QuadBezier> = segments.iter().map(|s| s.curve).collect();
+        let inflated = self.inflated_obstacles();
+        let verdict = check_chain(
+            &curves,
+            0.0,
+            &self.config.limits,
+            &inflated,
+            true,
+            &Tolerance::default(),
+        );
+        let dt = self.config.limits.segment_time;
+        MissionMetrics {
+            length: curves.iter().map(|c| c.arc_length()).sum(),
+            time: segments.len() as f64 * dt,
+            energy: curves
+                .iter()
+                .map(|c| segment_energy(&self.config.aircraft, c, dt))
+                .sum(),
+            min_clearance: verdict.min_clearance + self.config.safety_margin,
+            segments: segments.len(),
+        }
+    }
+}
+
+/// Flies the receding horizon from start to goal: each window sees only the
+/// obstacles in its field of view, the first segment is committed, and the
+/// loop ends at the goal or with a status that says why not.
+pub fn plan_mission(
+    mission: &Mission,
+    deadline: Option<Instant>,
+) -> Result<MissionResult, PlanError> {
+    let began = Instant::now();
+    mission.validate()?;
+    let mut run = MissionRun::new(mission, deadline);
+    let budget = mission.step_budget();
+    for index in 0..budget {
+        if let Some(ending) = run.step(index)? {
+            return Ok(run.finish(ending, began));
+        }
+    }
+    let ending = Ending {
+        status: MissionStatus::StepBudgetExhausted,
+        reason: Some(format!("the goal was not reached within {budget} windows")),
+    };
+    Ok(run.finish(ending, began))
+}

@@ -1,0 +1,326 @@
+//! The receding-horizon mission as a state machine: each `step` plans one
+//! window from the current state (or flies on along the previous plan when
+//! the window fails), flies its first segment, and asks the stuck detector
+//! whether the mission is still getting closer.
+
+use super::memory::MapMemory;
+use super::stuck::{StuckDetector, StuckSettings};
+use super::{Mission, MissionResult, MissionStatus, WindowOutcome, WindowReport};
+use crate::check::{check_chain, Tolerance};
+use crate::horizon::{
+    plan_window_accounted, Segment, State, WindowFailure, WindowPlan, WindowRequest,
+};
+use crate::scp::ScpStats;
+use crate::PlanError;
+use std::time::Instant;
+
+/// The search effort of a window's failed attempts.
+#[derive(Debug, Clone, Copy, Default)]
+struct Effort {
+    stats: ScpStats,
+    starts_tried: usize,
+    obstacles_in_view: usize,
+}
+
+impl Effort {
+    fn add(&mut self, failure: &WindowFailure) {
+        self.stats.absorb(&failure.stats);
+        self.starts_tried += failure.starts_tried;
+        self.obstacles_in_view = self.obstacles_in_view.max(failure.obstacles_in_view);
+    }
+}
+
+/// The record of window `index`, planned at `time`, with the work of its
+/// failed attempts and, when it planned, of its plan.
+fn report(
+    index: usize,
+    time: f64,
+    outcome: WindowOutcome,
+    plan: Option<&WindowPlan>,
+    spent: &Effort,
+    reason: Option<String>,
+    wall: f64,
+) -> WindowReport {
+    let mut stats = spent.stats;
+    if let Some(p) = plan {
+        stats.absorb(&p.stats);
+    }
+    WindowReport {
+        index,
+        time,
+        outcome,
+        stats,
+        starts_tried: spent.starts_tried + plan.map(|p| p.starts.len()).unwrap_or(0),
+        starts_feasible: plan
+            .map(|p| p.starts.iter().filter(|s| s.feasible).count())
+            .unwrap_or(0),
+        winning_start: plan.map(|p| p.winning_start),
+        room_to_hold: plan.map(|p| p.room_to_hold),
+        obstacles_in_view: plan.map_or(spent.obstacles_in_view, |p| p.obstacles_in_view),
+        wall_time_ms: wall,
+        reason,
+    }
+}
+
+/// How a mission ended, and why when not at the goal.
+pub(super) struct Ending {
+    pub status: MissionStatus,
+    pub reason: Option<String>,
+}
+
+/// What one window's planning came to.
+struct Attempt {
+    planned: Result<WindowPlan, PlanError>,
+    /// The rest of the previous plan, when the window failed and it is
+    /// still clear to fly.
+    fallback: Option<Vec<Segment>>,
+    /// The work of the failed attempts.
+    spent: Effort,
+}
+
+/// What a step does after planning.
+enum Next {
+    Fly { segment: Segment, arrived: bool },
+    End(Ending),
+}
+
+/// A mission in flight.
+pub(super) struct MissionRun<'m> {
+    mission: &'m Mission,
+    deadline: Option<Instant>,
+    memory: MapMemory<'m>,
+    stuck: StuckDetector,
+    state: State,
+    flown: Vec<Segment>,
+    windows: Vec<WindowReport>,
+    /// The plan being flown, its first segment the one flown last.
+    previous: Option<Vec<Segment>>,
+}
+
+impl<'m> MissionRun<'m> {
+    /// At the mission's start, nothing flown or seen.
+    pub fn new(mission: &'m Mission, deadline: Option<Instant>) -> Self {
+        MissionRun {
+            mission,
+            deadline,
+            memory: MapMemory::new(mission, deadline),
+            stuck: StuckDetector::new(StuckSettings::for_config(&mission.config)),
+            state: State {
+                position: mission.start,
+                velocity: mission.start_velocity,
+                time: 0.0,
+            },
+            flown: Vec::new(),
+            windows: Vec::new(),
+            previous: None,
+        }
+    }
+
+    /// Window `index`: plan, fly one segment, judge progress. `Some` when
+    /// the mission ends here; an error only for invalid input.
+    pub fn step(&mut self, index: usize) -> Result<Option<Ending>, PlanError> {
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(Some(Ending {
+                status: MissionStatus::Deadline,
+                reason: Some("the time budget ran out before the goal was reached".into()),
+            }));
+        }
+        let t_window = Instant::now();
+        if self.memory.observe(&self.state) {
+            self.stuck
+                .map_grew(self.memory.distance_to_go(self.state.position));
+        }
+        let attempt = self.attempt();
+        let (segment, arrived) = match self.take(index, attempt, t_window)? {
+            Next::Fly { segment, arrived } => (segment, arrived),
+            Next::End(ending) => return Ok(Some(ending)),
+        };
+        self.fly(segment);
+        if arrived {
+            return Ok(Some(Ending {
+                status: MissionStatus::ReachedGoal,
+                reason: None,
+            }));
+        }
+        let stuck = self
+            .stuck
+            .after_segment(&mut self.memory, self.state.position);
+        Ok(stuck.map(|reason| Ending {
+            status: MissionStatus::Stuck,
+            reason: Some(reason),
+        }))
+    }
+
+    /// Plans the window from the current state; when that fails, looks for
+    /// the rest of the previous plan to fly on, and without one tries again
+    /// without the warm start.
+    fn attempt(&self) -> Attempt {
+        let mission = self.mission;
+        let req = WindowRequest {
+            state: self.state,
+            goal: mission.goal,
+            field: &mission.field,
+            config: &mission.config,
+            guide: self.memory.guide.as_ref(),
+            warm_start: self.previous.as_ref().map(|p| &p[1..]),
+            deadline: self.deadline,
+        };
+        let mut planned = plan_window_accounted(&req);
+        let mut fallback = None;
+        // The work of a failed attempt still counts in the window's stats.
+        let mut spent = Effort::default();
+        if let Err(failure) = &planned {
+            spent.add(failure);
+            fallback = self.fly_on();
+            if fallback.is_none() && mission.config.viability_tail > 0 {
+                // Nothing left to fly on: a plan without the tail beats none.
+                planned = plan_window_accounted(&WindowRequest {
+                    warm_start: None,
+                    ..req
+                });
+                if let Err(failure) = &planned {
+                    spent.add(failure);
+                }
+            }
+        }
+        Attempt {
+            planned: planned.map_err(|failure| failure.error),
+            fallback,
+            spent,
+        }
+    }
+
+    /// Fly on along the last safe plan while it lasts and stays clear of
+    /// everything in view now (only looked at when the window fails).
+    fn fly_on(&self) -> Option<Vec<Segment>> {
+        let config = &self.mission.config;
+        let state = &self.state;
+        self.previous
+            .as_ref()
+            .filter(|p| p.len() >= 2)
+            .and_then(|p| {
+                let view = self.mission.field.in_view(
+                    state.position,
+                    state.time,
+                    config.limits.segment_time,
+                    config.field_of_view(),
+                    config.safety_margin,
+                );
+                let verdict = check_chain(
+                    &[p[1].curve],
+                    state.time,
+                    &config.limits,
+                    &view.obstacles,
+                    false,
+                    &Tolerance::default(),
+                );
+                verdict.is_feasible().then(|| p[1..].to_vec())
+            })
+    }
+
+    /// Records the window and takes the segment to fly from its plan, or
+    /// from the previous plan when it failed; without either the mission
+    /// ends.
+    fn take(
+        &mut self,
+        index: usize,
+        attempt: Attempt,
+        t_window: Instant,
+    ) -> Result<Next, PlanError> {
+        match attempt.planned {
+            Ok(plan) => {
+                let segment = plan.segments[0];
+                let arrived = plan.reaches_goal && plan.segments.len() == 1;
+                self.windows.push(report(
+                    index,
+                    self.state.time,
+                    WindowOutcome::Planned,
+                    Some(&plan),
+                    &attempt.spent,
+                    None,
+                    plan.wall_time_ms,
+                ));
+                self.previous = Some([plan.segments, plan.tail].concat());
+                Ok(Next::Fly { segment, arrived })
+            }
+            Err(PlanError::InvalidInput { field, reason }) if index == 0 => {
+                Err(PlanError::InvalidInput { field, reason })
+            }
+            Err(err) => {
+                Ok(self.without_plan(index, err, attempt.fallback, &attempt.spent, t_window))
+            }
+        }
+    }
+
+    /// A window that found no plan: fly on along the previous one, or end.
+    fn without_plan(
+        &mut self,
+        index: usize,
+        err: PlanError,
+        fallback: Option<Vec<Segment>>,
+        spent: &Effort,
+        t_window: Instant,
+    ) -> Next {
+        let wall = t_window.elapsed().as_secs_f64() * 1e3;
+        let time = self.state.time;
+        let Some(rest) = fallback else {
+            self.windows.push(report(
+                index,
+                time,
+                WindowOutcome::Failed,
+                None,
+                spent,
+                Some(err.to_string()),
+                wall,
+            ));
+            let status = if matches!(err, PlanError::Solver { .. })
+                && self.deadline.is_some_and(|d| Instant::now() >= d)
+            {
+                MissionStatus::Deadline
+            } else {
+                MissionStatus::NoFeasiblePlan
+            };
+            return Next::End(Ending {
+                status,
+                reason: Some(format!("window {index} at t = {time:.1} s: {err}")),
+            });
+        };
+        self.windows.push(report(
+            index,
+            time,
+            WindowOutcome::FlewPreviousPlan,
+            None,
+            spent,
+            Some(err.to_string()),
+            wall,
+        ));
+        let segment = rest[0];
+        let arrived = rest.len() == 1 && (segment.curve.p[2] - self.mission.goal).norm() < 1e-9;
+        self.previous = Some(rest);
+        Next::Fly { segment, arrived }
+    }
+
+    /// Flies `segment`: the aircraft is at its end, at its end velocity.
+    fn fly(&mut self, segment: Segment) {
+        self.flown.push(segment);
+        self.state = State {
+            position: segment.curve.p[2],
+            velocity: Some(segment.end_velocity()),
+            time: segment.end_time(),
+        };
+    }
+
+    /// The mission's result, ended as `ending`, timed from `began`.
+    pub fn finish(self, ending: Ending, began: Instant) -> MissionResult {
+        let metrics = self.mission.metrics(&self.flown);
+        MissionResult {
+            status: ending.status,
+            reason: ending.reason,
+            reroutes: self.stuck.reroutes,
+            segments: self.flown,
+            windows: self.windows,
+            metrics,
+            wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+        }
+    }
+}
