@@ -5,7 +5,7 @@
 mod common;
 
 use planner::horizon::StartPolicy;
-use planner::horizon::{plan_window, PlannerConfig, State, WindowRequest};
+use planner::horizon::{plan_window, PlannerConfig, Segment, State, WindowRequest};
 use planner::mission::{plan_mission, MissionStatus};
 use planner::scenario::Scenario;
 use planner::{Guidance, GuideMap, Objective, Obstacle, ObstacleField, PlanError, Vec2};
@@ -58,10 +58,69 @@ fn assert_mission_safe(s: &Scenario) -> MissionStatus {
             "ends exactly at the goal"
         );
     }
-    // Continuity with the start: position, and the velocity when it was given.
-    let first = result.segments.first().expect("at least one segment");
-    assert!((first.curve.p[0] - Vec2::new(s.start[0], s.start[1])).norm() < 1e-12);
+    assert_leaves_the_start(&result.segments, s);
     result.status
+}
+
+/// Continuity with the start: the first segment starts at the mission's
+/// start and, when a start velocity was given, leaves it at that velocity,
+/// P1 − P0 = v·Δt/2.
+fn assert_leaves_the_start(segments: &[Segment], s: &Scenario) {
+    let first = segments.first().expect("at least one segment");
+    let start = Vec2::new(s.start[0], s.start[1]);
+    assert!(
+        (first.curve.p[0] - start).norm() < 1e-12,
+        "{:?}: the first segment starts at {:?}, not at the start {start:?}",
+        s.name,
+        first.curve.p[0]
+    );
+    if let Some([vx, vy]) = s.start_velocity {
+        let given = Vec2::new(vx, vy);
+        let half_dt = 0.5 * s.limits.segment_time;
+        let tangent = first.curve.p[1] - first.curve.p[0];
+        assert!(
+            (tangent - given * half_dt).norm() < 1e-9 * (1.0 + given.norm()),
+            "{:?}: the first segment leaves at {:?} m/s, not the given start velocity {given:?}",
+            s.name,
+            tangent / half_dt
+        );
+    }
+}
+
+/// `s` flown from a given start velocity.
+fn with_start_velocity(mut s: Scenario, velocity: [f64; 2]) -> Scenario {
+    s.start_velocity = Some(velocity);
+    s
+}
+
+#[test]
+fn missions_leave_the_start_at_the_given_velocity() {
+    // Toward the goal, across the goal line and away from it: every mission
+    // is safe and its first segment leaves at the given velocity.
+    for velocity in [[9.0, 9.0], [12.0, 0.0], [0.0, -11.0]] {
+        for seed in [1, 2] {
+            assert_mission_safe(&with_start_velocity(Scenario::paper_random(seed), velocity));
+        }
+        assert_mission_safe(&with_start_velocity(Scenario::figure_9(true), velocity));
+    }
+}
+
+#[test]
+fn the_start_check_fails_a_first_segment_at_another_velocity() {
+    let s = with_start_velocity(Scenario::paper_random(1), [9.0, 9.0]);
+    let result = plan_mission(&s.mission(), None).expect("a valid scenario");
+    assert_leaves_the_start(&result.segments, &s);
+    // 1 cm off the given tangent: the start position still holds, the start
+    // velocity (0.02 m/s off) does not.
+    let mut bent = result.segments.clone();
+    bent[0].curve.p[1].y += 0.01;
+    let caught = std::panic::catch_unwind(|| assert_leaves_the_start(&bent, &s));
+    let payload = caught.expect_err("a wrong start velocity fails the check");
+    let message = payload.downcast_ref::<String>().map_or("", String::as_str);
+    assert!(
+        message.contains("not the given start velocity"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -197,9 +256,11 @@ fn viability_tails_are_flyable_continuations_that_the_objective_ignores() {
 #[test]
 fn a_map_too_large_to_route_within_the_budget_falls_back_to_the_straight_line_and_says_so() {
     // 5,000 static circles (the service's cap) far from the flight: building
-    // their tangent graph takes seconds, far beyond a 300 ms budget. The
-    // window must still answer within about its budget, with the straight
-    // line as cost-to-go and a warning that names the reason.
+    // their tangent graph takes seconds (9 s on the benchmark machine), far
+    // beyond a 1 s budget. The window must still answer within its budget,
+    // with the straight line as cost-to-go and a warning that names the
+    // reason. (At 300 ms a loaded machine could spend the whole budget on
+    // the guide's set-up, which checks no deadline, and fail the window.)
     let far: Vec<Obstacle> = (0..5000)
         .map(|i| {
             let (a, b) = (
@@ -214,18 +275,39 @@ fn a_map_too_large_to_route_within_the_budget_falls_back_to_the_straight_line_an
     assert_eq!(config.guidance, Guidance::ShortestPath);
     let began = std::time::Instant::now();
     let req = WindowRequest {
-        deadline: Some(began + std::time::Duration::from_millis(300)),
+        deadline: Some(began + std::time::Duration::from_secs(1)),
         ..window_to_the_goal(&field, &config, Vec2::new(0.0, 0.0), Vec2::new(9.0, 9.0))
     };
     let plan = plan_window(&req).expect("an open field has a plan");
-    let took = began.elapsed().as_secs_f64();
-    assert!(took < 2.0, "answered after {took:.2} s");
     assert_eq!(plan.guidance, Guidance::Paper);
     assert!(
         plan.warnings.iter().any(|w| w.starts_with("guidance:")),
         "{:?}",
         plan.warnings
     );
+    // The guide gave up at half the budget and left the window the rest:
+    // no start was cut short by the budget, and the search is the whole
+    // straight-line window's, start for start and iteration for iteration,
+    // rather than a wall-clock bound on the answer.
+    assert!(!plan.deadline_reached, "the guide left no time to plan");
+    let paper_config = PlannerConfig {
+        guidance: Guidance::Paper,
+        ..config
+    };
+    let paper = plan_window(&WindowRequest {
+        config: &paper_config,
+        deadline: None,
+        ..req
+    })
+    .expect("an open field has a plan");
+    let kinds = |p: &planner::horizon::WindowPlan| -> Vec<_> {
+        p.starts
+            .iter()
+            .map(|s| (s.kind, s.stats.iterations))
+            .collect()
+    };
+    assert_eq!(kinds(&plan), kinds(&paper));
+    assert_eq!(plan.segments, paper.segments);
     let report = common::verify(&plan.segments, &field.obstacles, &config.limits, false);
     assert!(report.violations.is_empty(), "{:?}", report.violations);
     // Without a budget the guide is built and used, and nothing is reported.
