@@ -14,8 +14,7 @@ pub use see::{guide_for, WINDOW_GUIDES};
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
-use crate::guidance::Guidance;
-use crate::guidance::GuideMap;
+use crate::guidance::{Guidance, GuideMap};
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, WindowProblem};
