@@ -1,0 +1,465 @@
+//! One receding-horizon window, in four phases: it sees (the obstacles in
+//! view and the guide, `see`), guesses its starts (`guesses`), solves from
+//! each within the time budget (`search`), trying arrivals first when the
+//! goal is within reach, and chooses the best feasible plan or reports why
+//! there is none. What shapes it is its `config`.
+
+mod config;
+mod guesses;
+mod search;
+mod see;
+
+pub use config::{PlannerConfig, StartPolicy, MAX_SEGMENTS_PER_WINDOW, MAX_VIABILITY_TAIL};
+pub use see::{guide_for, WINDOW_GUIDES};
+
+use crate::bezier::{QuadBezier, Vec2};
+use crate::error::{invalid, require_finite, require_finite_point};
+use crate::guidance::{Guidance, GuideMap};
+use crate::objectives::Objective;
+use crate::obstacles::ObstacleField;
+use crate::scp::{ScpSettings, ScpStats, WindowProblem};
+use crate::PlanError;
+use search::Search;
+use see::{see, Sight};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Where the UAV is when a window is planned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    pub position: Vec2,
+    /// Velocity, m/s; `None` leaves the heading and speed free (mission start).
+    pub velocity: Option<Vec2>,
+    /// Mission time, s.
+    pub time: f64,
+}
+
+impl State {
+    fn validate(&self) -> Result<(), PlanError> {
+        require_finite_point("state.position", &self.position)?;
+        require_finite("state.time", self.time)?;
+        if let Some(v) = self.velocity {
+            require_finite_point("state.velocity", &v)?;
+            if v.norm() < 1e-9 {
+                return Err(invalid(
+                    "state.velocity",
+                    "must be non-zero: a fixed-wing aircraft cannot hover; omit it to leave the heading free",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One planned segment, flown over [start_time, start_time + duration].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub curve: QuadBezier,
+    pub start_time: f64,
+    pub duration: f64,
+}
+
+impl Segment {
+    pub fn end_time(&self) -> f64 {
+        self.start_time + self.duration
+    }
+
+    pub fn length(&self) -> f64 {
+        self.curve.arc_length()
+    }
+
+    /// Mean speed, m/s.
+    pub fn speed(&self) -> f64 {
+        self.length() / self.duration
+    }
+
+    /// Velocity at the segment's end, m/s.
+    pub fn end_velocity(&self) -> Vec2 {
+        self.curve.derivative(1.0) / self.duration
+    }
+}
+
+/// Which guess a solve started from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartKind {
+    /// The previous window shifted by one, plus one segment toward the goal
+    /// (the guide's waypoint with guidance) at the objective's cruise length:
+    /// the paper appends 0.75 ℓ_max, which the time and energy objectives
+    /// then spend SCP iterations stretching.
+    Previous,
+    /// Toward the goal, turning as fast as allowed.
+    GoalDirected,
+    /// The paper's guess curving to the right of the goal line (+x for the
+    /// paper's diagonal mission).
+    CurveRight,
+    /// The paper's guess curving to the left (+y for the diagonal mission).
+    CurveLeft,
+    /// An extra guess at a fixed heading offset from the goal line, rad.
+    Fan(f64),
+    /// A rescue that turns round as tightly as the limits allow, for a dead
+    /// end seen too late to avoid (`turn_back_guesses`): the signed turn per
+    /// segment, rad, positive to the left.
+    TurnBack(f64),
+    /// Following the shortest path around the remembered obstacles.
+    Guide,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StartReport {
+    pub kind: StartKind,
+    /// Segments in the window this start solved (fewer when arriving).
+    pub segments: usize,
+    pub feasible: bool,
+    pub objective: f64,
+    pub stats: ScpStats,
+}
+
+/// The outcome of one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowPlan {
+    /// The planned segments; the first is the one to fly.
+    pub segments: Vec<Segment>,
+    /// The viability tail found beyond them (see
+    /// `PlannerConfig::viability_tail`); empty when the plan arrives.
+    pub tail: Vec<Segment>,
+    /// The plan ends exactly at the goal.
+    pub reaches_goal: bool,
+    /// The last segment is shorter than ℓ_min (the arrival fallback).
+    pub short_last: bool,
+    /// The plan reaches the goal or ends with room to hold (a clear loiter
+    /// circle); false when only plans that may lead into a pocket were found.
+    pub room_to_hold: bool,
+    pub objective_value: f64,
+    pub winning_start: StartKind,
+    pub starts: Vec<StartReport>,
+    pub stats: ScpStats,
+    /// Least exact clearance to the obstacles this window saw, m.
+    pub min_clearance: f64,
+    /// Obstacles the window saw.
+    pub obstacles_in_view: usize,
+    /// The time budget ran out before every start was tried.
+    pub deadline_reached: bool,
+    /// The cost-to-go this window used: the requested guidance, or `Paper`
+    /// when the guide could not be built in time (see `warnings`).
+    pub guidance: Guidance,
+    /// Anything the planner did other than asked, and why.
+    pub warnings: Vec<String>,
+    pub wall_time_ms: f64,
+}
+
+/// Inputs of one window, borrowed.
+#[derive(Debug, Clone, Copy)]
+pub struct WindowRequest<'a> {
+    pub state: State,
+    pub goal: Vec2,
+    pub field: &'a ObstacleField,
+    pub config: &'a PlannerConfig,
+    /// The guide built from the remembered map; `None` with shortest-path
+    /// guidance builds one from the request's static obstacles.
+    pub guide: Option<&'a GuideMap>,
+    /// A guess to start from, normally the previous window's look-ahead
+    /// segments (its plan without the segment just flown). Only its end
+    /// points are used, so a stale or inexact guess is harmless.
+    pub warm_start: Option<&'a [Segment]>,
+    pub deadline: Option<Instant>,
+}
+
+/// Plans one window. Every returned plan has passed the exact check against
+/// the obstacles in view; when no start yields such a plan the answer is
+/// `PlanError::Infeasible`, never a path that breaks a limit.
+pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
+    plan_window_accounted(req).map_err(|failure| failure.error)
+}
+
+/// A window that found no plan, with the work it spent looking, so that a
+/// mission's per-window statistics count failed windows too.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowFailure {
+    pub error: PlanError,
+    pub stats: ScpStats,
+    pub starts_tried: usize,
+    pub obstacles_in_view: usize,
+}
+
+impl From<PlanError> for WindowFailure {
+    fn from(error: PlanError) -> Self {
+        WindowFailure {
+            error,
+            stats: ScpStats::default(),
+            starts_tried: 0,
+            obstacles_in_view: 0,
+        }
+    }
+}
+
+/// `plan_window`, keeping the effort of a failed search.
+pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFailure> {
+    let began = Instant::now();
+    validate(req)?;
+    let mut sight = see(req);
+    let mut warnings: Vec<String> = sight.warning.take().into_iter().collect();
+    let base = base_problem(req, &sight);
+    let mut search = Search::new(req.deadline, req.config.limits.loiter_radius());
+    arrive(req, &base, &mut search);
+    recede(req, &base, &mut search, &mut warnings);
+    choose(req, &sight, search, warnings, began)
+}
+
+/// Checks the request before any work; the error names the first input out
+/// of range.
+fn validate(req: &WindowRequest) -> Result<(), PlanError> {
+    req.config.validate()?;
+    req.state.validate()?;
+    require_finite_point("goal", &req.goal)?;
+    req.field.validate()?;
+    if let Some(id) = req.field.covering(req.state.position, req.state.time) {
+        return Err(invalid(
+            "state.position",
+            format!("lies inside {}", id.field()),
+        ));
+    }
+    if let Some(id) = req.field.covering(req.goal, req.state.time) {
+        if req.field.obstacles[req.field.ids.iter().position(|x| *x == id).unwrap_or(0)].is_static()
+        {
+            return Err(invalid("goal", format!("lies inside {}", id.field())));
+        }
+    }
+    Ok(())
+}
+
+/// The receding problem of the window (m segments and the tail from the
+/// state, against what it sees); arrivals and rescues are variants of it.
+fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> {
+    let config = req.config;
+    let limits = config.limits;
+    WindowProblem {
+        start: req.state.position,
+        start_tangent: req.state.velocity.map(|v| v * (0.5 * limits.segment_time)),
+        start_time: req.state.time,
+        segments: config.segments_per_window,
+        tail: config.viability_tail,
+        goal: req.goal,
+        terminal: false,
+        short_last: false,
+        obstacles: &sight.view.obstacles,
+        guide: sight.guide(),
+        limits,
+        cost: config.cost(),
+        settings: config.scp,
+        loiter_radius: config.room_to_hold.then(|| limits.loiter_radius()),
+    }
+}
+
+/// Arrival: when the goal is within reach, plan k ≤ m segments that end
+/// exactly at it, each within [ℓ_min, ℓ_max]; the shortest-time k first.
+fn arrive(req: &WindowRequest, base: &WindowProblem, search: &mut Search) {
+    let limits = req.config.limits;
+    // The arrival test uses the way round, not the straight line, so a goal
+    // behind a wall is not tried as a terminal window.
+    let distance = base
+        .to_go(req.state.position)
+        .distance_from(req.state.position);
+    if distance <= req.config.segments_per_window as f64 * limits.max_length {
+        let k_lo = ((distance / limits.max_length).ceil() as usize).max(1);
+        for short_last in [false, true] {
+            // The shorter last segment is only a fallback when no full-length
+            // arrival exists and the goal is closer than ℓ_min.
+            if short_last && (search.best.is_some() || distance >= limits.min_length) {
+                break;
+            }
+            arrive_in(req, base, search, k_lo, short_last);
+        }
+    }
+}
+
+/// Arrivals in k = `k_lo`.. m segments, with the shorter last segment or
+/// not, stopping as soon as the policy is content.
+fn arrive_in(
+    req: &WindowRequest,
+    base: &WindowProblem,
+    search: &mut Search,
+    k_lo: usize,
+    short_last: bool,
+) {
+    let config = req.config;
+    let m = config.segments_per_window;
+    let k_hi = (k_lo + 1).min(m);
+    let lazy = config.start_policy == StartPolicy::FirstFeasible;
+    // More segments than k_hi only when no quicker arrival exists:
+    // from close to the goal at a bad angle, the way in is a loop.
+    for k in k_lo..=m {
+        if k > k_hi && search.best.is_some() {
+            break;
+        }
+        let problem = WindowProblem {
+            segments: k,
+            terminal: true,
+            short_last,
+            loiter_radius: None,
+            ..base.clone()
+        };
+        // Arrival windows are cheap to get right: stop at the first
+        // feasible start for each segment count.
+        let starts = guesses::arriving(&problem, config, req.warm_start);
+        search.solve(&problem, starts, true, config.room_to_hold);
+        if search.best.is_some() && (lazy || config.objective == Objective::Time) {
+            break;
+        }
+    }
+}
+
+/// The receding window, unless an arrival settled it: with the tail, then
+/// without it when the caller has nothing else to fly, each rescued by the
+/// fan when every regular start fails.
+fn recede(
+    req: &WindowRequest,
+    base: &WindowProblem,
+    search: &mut Search,
+    warnings: &mut Vec<String>,
+) {
+    if search.settled() || search.deadline_reached {
+        return;
+    }
+    let config = req.config;
+    let lazy = config.start_policy == StartPolicy::FirstFeasible;
+    // With a tail, a plan that can go on is sought first. If there is
+    // none and the caller has a previous plan to fly on along (the warm
+    // start), the window fails so that it keeps to that plan, which could
+    // go on: on the benchmark, taking a plan without the tail there
+    // instead led into more dead ends (6 more failed missions of 300).
+    // Without one, a plan without the tail beats none, and says so.
+    let can_fly_on = req.warm_start.is_some_and(|w| !w.is_empty());
+    let mut tails = vec![base.tail];
+    if base.tail > 0 && !can_fly_on {
+        tails.push(0);
+    }
+    for tail in tails {
+        if search.best.is_some() || search.deadline_reached {
+            break;
+        }
+        let problem = WindowProblem {
+            tail,
+            ..base.clone()
+        };
+        let starts = guesses::receding(&problem, config, req.warm_start);
+        search.solve(&problem, starts, lazy, config.room_to_hold);
+        // The fan is a rescue for feasibility only: sought for room to
+        // hold as well, its wide guesses buy safe ends with long detours.
+        if search.best.is_none() && !search.deadline_reached {
+            rescue(problem, config, search);
+        }
+        if tail < base.tail && search.best.is_some() {
+            warnings.push(format!(
+                "viability_tail: no plan that can go on for {} more segment(s) was found; this one may lead where no later window can",
+                base.tail
+            ));
+        }
+    }
+}
+
+/// Solves `problem` from the fan of rescue starts.
+fn rescue(problem: WindowProblem, config: &PlannerConfig, search: &mut Search) {
+    // Many extra starts, each given fewer iterations: a rescue
+    // that needs more is rarely found by a fan guess anyway.
+    let fan = WindowProblem {
+        settings: ScpSettings {
+            max_iterations: problem.settings.max_iterations.min(12),
+            ..problem.settings
+        },
+        ..problem
+    };
+    let starts = guesses::fan_guesses(&fan, config);
+    search.solve(&fan, starts, true, config.room_to_hold);
+}
+
+/// The choose phase: the best feasible plan the search found, as segments
+/// to fly, or the failure with the work it spent.
+fn choose(
+    req: &WindowRequest,
+    sight: &Sight,
+    search: Search,
+    warnings: Vec<String>,
+    began: Instant,
+) -> Result<WindowPlan, WindowFailure> {
+    let Search {
+        best,
+        reports,
+        stats,
+        deadline_reached,
+        ..
+    } = search;
+    let Some(best) = best else {
+        return Err(failure(
+            deadline_reached,
+            reports.len(),
+            stats,
+            sight.view.len(),
+        ));
+    };
+    let mut segments = timed_segments(&best.curves, req.state.time, req.config.limits.segment_time);
+    let tail = segments.split_off(best.planned);
+    Ok(WindowPlan {
+        segments,
+        tail,
+        reaches_goal: best.terminal,
+        short_last: best.short_last,
+        room_to_hold: best.holds,
+        objective_value: best.objective,
+        winning_start: best.kind,
+        starts: reports,
+        stats,
+        min_clearance: best.min_clearance,
+        obstacles_in_view: sight.view.len(),
+        deadline_reached,
+        guidance: if sight.guide().is_some() {
+            Guidance::ShortestPath
+        } else {
+            Guidance::Paper
+        },
+        warnings,
+        wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// A window without a plan: a solver error when the budget ran out first,
+/// else infeasible.
+fn failure(
+    deadline_reached: bool,
+    starts_tried: usize,
+    stats: ScpStats,
+    obstacles_in_view: usize,
+) -> WindowFailure {
+    let reason = if deadline_reached {
+        "the time budget ran out before any start reached a feasible plan".to_string()
+    } else {
+        format!(
+            "none of {starts_tried} starting guesses converged to a plan that clears the {obstacles_in_view} obstacles in view within the flight limits"
+        )
+    };
+    let error = if deadline_reached {
+        PlanError::Deadline { reason }
+    } else {
+        PlanError::Infeasible { reason }
+    };
+    WindowFailure {
+        error,
+        stats,
+        starts_tried,
+        obstacles_in_view,
+    }
+}
+
+/// A chain as segments flown one after another from `start_time`, each
+/// over `dt`.
+pub(crate) fn timed_segments(curves: &[QuadBezier], start_time: f64, dt: f64) -> Vec<Segment> {
+    curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Segment {
+            curve: *c,
+            start_time: start_time + i as f64 * dt,
+            duration: dt,
+        })
+        .collect()
+}
