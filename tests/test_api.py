@@ -213,6 +213,7 @@ def test_non_finite_numbers_in_an_answer_become_null(monkeypatch: pytest.MonkeyP
     doc = uavplan.plan_window({"position": [0.0, 0.0]}, [100.0, 100.0]).to_dict()
     doc["objective_value"] = float("inf")
     doc["segments"][0]["speed"] = float("nan")
+
     class Answer:  # a window answer whose document holds non-finite numbers
         def to_dict(self) -> dict:
             return doc

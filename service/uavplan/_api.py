@@ -16,7 +16,10 @@ from typing import Any
 import numpy as np
 
 from uavplan import _core
-from uavplan._core import InvalidInputError, MissionResult, WindowResult
+from uavplan._core import InvalidInputError, MissionResult, Planner, WindowResult
+
+#: The planner handle of calls that name none: this process's guide cache.
+_DEFAULT_PLANNER = Planner()
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,7 @@ def plan_window(
     viability_tail: int | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
     time_budget_ms: float | None = None,
+    planner: Planner | None = None,
 ) -> WindowResult:
     """Plan one receding-horizon window from ``state`` toward ``goal``.
 
@@ -136,6 +140,8 @@ def plan_window(
     obstacles in view, so that it does not end where no next window can go
     on; they come back in ``to_dict()["tail"]`` (empty when it is 0 or the
     plan arrives) and are never flown. ``None`` takes the planner's default.
+    ``planner``: the handle whose guide cache the window uses (a service
+    owns one; default: this module's).
     """
     doc: dict[str, Any] = {
         "state": state,
@@ -165,7 +171,7 @@ def plan_window(
         doc["warm_start"] = [s if isinstance(s, Mapping) else {"control_points": s} for s in warm_start]
     if time_budget_ms is not None:
         doc["time_budget_ms"] = time_budget_ms
-    return _core.plan_window(doc)
+    return (planner or _DEFAULT_PLANNER).plan_window(doc)
 
 
 def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
@@ -174,11 +180,15 @@ def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
     return scenario
 
 
-def plan_mission(scenario: Mapping[str, Any], *, time_budget_ms: float | None = None) -> MissionResult:
+def plan_mission(
+    scenario: Mapping[str, Any], *, time_budget_ms: float | None = None, planner: Planner | None = None
+) -> MissionResult:
     """Fly the receding horizon from ``start`` to ``goal`` of a scenario document."""
-    return _core.plan_mission(_scenario(scenario), False, time_budget_ms)
+    return (planner or _DEFAULT_PLANNER).plan_mission(_scenario(scenario), False, time_budget_ms)
 
 
-def plan_full_knowledge(scenario: Mapping[str, Any], *, time_budget_ms: float | None = None) -> MissionResult:
+def plan_full_knowledge(
+    scenario: Mapping[str, Any], *, time_budget_ms: float | None = None, planner: Planner | None = None
+) -> MissionResult:
     """Optimise the whole mission at once with every obstacle known."""
-    return _core.plan_mission(_scenario(scenario), True, time_budget_ms)
+    return (planner or _DEFAULT_PLANNER).plan_mission(_scenario(scenario), True, time_budget_ms)

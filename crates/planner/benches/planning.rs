@@ -58,6 +58,7 @@ fn window(c: &mut Criterion) {
                             field: &m.field,
                             config: &config,
                             guide: None,
+                            guide_cache: None,
                             warm_start: Some(&flown.segments[4..7]),
                             deadline: None,
                         };

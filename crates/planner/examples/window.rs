@@ -31,6 +31,7 @@ fn main() {
             field: &m.field,
             config: &m.config,
             guide: Some(&guide),
+            guide_cache: None,
             warm_start: None,
             deadline: None,
         };

@@ -4,6 +4,7 @@
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::invalid;
+use crate::guidance::GuideCache;
 use crate::horizon::{
     plan_window, PlannerConfig, Segment, StartKind, StartPolicy, State, WindowPlan, WindowRequest,
 };
@@ -326,7 +327,10 @@ fn deadline(ms: Option<f64>) -> Result<Option<Instant>, PlanError> {
 }
 
 /// Plans one window from its request document.
-pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError> {
+pub fn run_window(
+    doc: &WindowRequestDoc,
+    guides: &GuideCache,
+) -> Result<WindowResponseDoc, PlanError> {
     let scenario = Scenario {
         static_obstacles: doc.static_obstacles.clone(),
         dynamic_obstacles: doc.dynamic_obstacles.clone(),
@@ -383,6 +387,7 @@ pub fn run_window(doc: &WindowRequestDoc) -> Result<WindowResponseDoc, PlanError
         field: &field,
         config: &config,
         guide: None,
+        guide_cache: Some(guides),
         warm_start: warm.as_deref(),
         deadline: deadline(doc.time_budget_ms)?,
     };

@@ -670,7 +670,20 @@ pub struct GuideCache {
     entries: Mutex<VecDeque<(Vec<u64>, Arc<GuideMap>)>>,
 }
 
+impl std::fmt::Debug for GuideCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let held = self.entries.lock().map_or(0, |e| e.len());
+        f.debug_struct("GuideCache")
+            .field("capacity", &self.capacity)
+            .field("max_circles", &self.max_circles)
+            .field("held", &held)
+            .finish()
+    }
+}
+
 impl GuideCache {
+    /// An empty cache keeping the `capacity` most recent guides of maps
+    /// with at most `max_circles` circles.
     pub const fn new(capacity: usize, max_circles: usize) -> Self {
         GuideCache {
             capacity,

@@ -33,6 +33,7 @@ fn window_to_the_goal<'a>(
         field,
         config,
         guide: None,
+        guide_cache: None,
         warm_start: None,
         deadline: None,
     }
@@ -377,6 +378,7 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         field: &field,
         config: &config,
         guide: None,
+        guide_cache: None,
         warm_start: None,
         deadline: None,
     };
@@ -449,6 +451,7 @@ proptest! {
             field: &field,
             config: &config,
             guide: None,
+            guide_cache: None,
             warm_start: None,
             deadline: None,
         };

@@ -8,6 +8,7 @@ mod errors;
 mod results;
 
 use planner::api::{self, MissionMode, WindowRequestDoc};
+use planner::guidance::GuideCache;
 use planner::scenario::Scenario;
 use planner::PlanError;
 use pyo3::prelude::*;
@@ -28,31 +29,57 @@ fn guarded<T: Send>(
     result.map_err(|e| errors::to_py(py, e))
 }
 
-/// Plans one window from a request in the `POST /plan` document's shape.
-#[pyfunction]
-fn plan_window(py: Python<'_>, request: &Bound<'_, PyAny>) -> PyResult<WindowResult> {
-    let doc: WindowRequestDoc = convert::document(request)?;
-    let response = guarded(py, move || api::run_window(&doc))?;
-    Ok(WindowResult::new(response))
+/// A planner handle: what the planner keeps between calls, owned by its
+/// caller (a process, a service), never by the core. Today that is the
+/// cache of shortest-path guides that windows build for themselves, since
+/// fleet clients send the same map window after window.
+#[pyclass(frozen, module = "uavplan._core")]
+struct Planner {
+    guides: GuideCache,
 }
 
-/// Plans a whole mission from a scenario document.
-#[pyfunction]
-#[pyo3(signature = (scenario, full_knowledge=false, time_budget_ms=None))]
-fn plan_mission(
-    py: Python<'_>,
-    scenario: &Bound<'_, PyAny>,
-    full_knowledge: bool,
-    time_budget_ms: Option<f64>,
-) -> PyResult<MissionResult> {
-    let doc: Scenario = convert::document(scenario)?;
-    let mode = if full_knowledge {
-        MissionMode::FullKnowledge
-    } else {
-        MissionMode::RecedingHorizon
-    };
-    let response = guarded(py, move || api::run_mission(&doc, mode, time_budget_ms))?;
-    Ok(MissionResult::new(response))
+#[pymethods]
+impl Planner {
+    /// A planner keeping the ``guide_cache_maps`` most recent guides of maps
+    /// with at most ``guide_cache_max_circles`` static circles.
+    #[new]
+    #[pyo3(signature = (guide_cache_maps=16, guide_cache_max_circles=2000))]
+    fn new(guide_cache_maps: usize, guide_cache_max_circles: usize) -> Self {
+        Planner {
+            guides: GuideCache::new(guide_cache_maps, guide_cache_max_circles),
+        }
+    }
+
+    /// Plans one window from a request in the `POST /plan` document's shape.
+    fn plan_window(&self, py: Python<'_>, request: &Bound<'_, PyAny>) -> PyResult<WindowResult> {
+        let doc: WindowRequestDoc = convert::document(request)?;
+        let guides = &self.guides;
+        let response = guarded(py, move || api::run_window(&doc, guides))?;
+        Ok(WindowResult::new(response))
+    }
+
+    /// Plans a whole mission from a scenario document.
+    #[pyo3(signature = (scenario, full_knowledge=false, time_budget_ms=None))]
+    fn plan_mission(
+        &self,
+        py: Python<'_>,
+        scenario: &Bound<'_, PyAny>,
+        full_knowledge: bool,
+        time_budget_ms: Option<f64>,
+    ) -> PyResult<MissionResult> {
+        let doc: Scenario = convert::document(scenario)?;
+        let mode = if full_knowledge {
+            MissionMode::FullKnowledge
+        } else {
+            MissionMode::RecedingHorizon
+        };
+        let response = guarded(py, move || api::run_mission(&doc, mode, time_budget_ms))?;
+        Ok(MissionResult::new(response))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Planner({:?})", self.guides)
+    }
 }
 
 /// The trap scenarios of the guidance study, as scenario documents.
@@ -72,8 +99,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<WindowResult>()?;
     m.add_class::<MissionResult>()?;
-    m.add_function(wrap_pyfunction!(plan_window, m)?)?;
-    m.add_function(wrap_pyfunction!(plan_mission, m)?)?;
+    m.add_class::<Planner>()?;
     m.add_function(wrap_pyfunction!(defaults, m)?)?;
     m.add_function(wrap_pyfunction!(trap_scenarios, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -198,6 +198,8 @@ def _reraise_base(fn: Callable[[], T]) -> Callable[[], T]:
 def create_app(settings: Settings | None = None) -> FastAPI:
     """A new service application with its own settings and metrics."""
     settings = settings or Settings()
+    # This application's planner handle: its guide cache lives and dies with the app.
+    planner = uavplan.Planner()
     registry = Registry()
     limiter: dict[str, anyio.CapacityLimiter] = {}
 
@@ -350,7 +352,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         budget = settings.plan_budget(req.time_budget_ms)
         try:
             result = await solve(
-                "window", budget, lambda ms: uavplan.plan_window(**kwargs, time_budget_ms=ms)
+                "window", budget, lambda ms: uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
             )
         except InvalidInputError as e:
             raise invalid(e) from None
@@ -391,7 +393,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
         budget = settings.mission_budget(req.time_budget_ms)
         try:
-            result = await solve("mission", budget, lambda ms: fn(doc, time_budget_ms=ms))
+            result = await solve("mission", budget, lambda ms: fn(doc, time_budget_ms=ms, planner=planner))
         except InvalidInputError as e:
             raise invalid(e) from None
         except InfeasibleError as e:

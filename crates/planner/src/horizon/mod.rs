@@ -10,11 +10,11 @@ mod search;
 mod see;
 
 pub use config::{PlannerConfig, StartPolicy, MAX_SEGMENTS_PER_WINDOW, MAX_VIABILITY_TAIL};
-pub use see::{guide_for, WINDOW_GUIDES};
+pub use see::guide_for;
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
-use crate::guidance::{Guidance, GuideMap};
+use crate::guidance::{Guidance, GuideCache, GuideMap};
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, WindowProblem};
@@ -158,6 +158,11 @@ pub struct WindowRequest<'a> {
     /// The guide built from the remembered map; `None` with shortest-path
     /// guidance builds one from the request's static obstacles.
     pub guide: Option<&'a GuideMap>,
+    /// Where a guide the window builds for itself (no `guide` given) is
+    /// kept for the next windows over the same map; `None` builds it for
+    /// this window alone. The caller owns the cache and its bound: the core
+    /// keeps no state between calls.
+    pub guide_cache: Option<&'a GuideCache>,
     /// A guess to start from, normally the previous window's look-ahead
     /// segments (its plan without the segment just flown). Only its end
     /// points are used, so a stale or inexact guess is harmless.

@@ -1,10 +1,10 @@
 //! The see phase of a window: the obstacles in its field of view, and the
 //! guide its cost-to-go follows (the caller's remembered map, or one built
-//! from the request's static obstacles, cached across windows).
+//! from the request's static obstacles, kept in the caller's cache, if any).
 
 use super::WindowRequest;
 use crate::bezier::Vec2;
-use crate::guidance::{Circle, Guidance, GuideCache, GuideMap};
+use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::obstacles::ObstacleField;
 use std::sync::Arc;
 use std::time::Instant;
@@ -71,11 +71,11 @@ fn own_guide(req: &WindowRequest) -> Option<Arc<GuideMap>> {
         let now = Instant::now();
         now + d.saturating_duration_since(now) / 2
     });
-    WINDOW_GUIDES.get_or_build(
-        req.goal,
-        guide_circles(req.field, req.config.safety_margin),
-        half,
-    )
+    let circles = guide_circles(req.field, req.config.safety_margin);
+    match req.guide_cache {
+        Some(cache) => cache.get_or_build(req.goal, circles, half),
+        None => GuideMap::build(req.goal, circles, half).map(Arc::new),
+    }
 }
 
 /// The guide around every static obstacle of `field` (grown by `margin`).
@@ -94,7 +94,3 @@ fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
         })
         .collect()
 }
-
-/// The guides windows built for themselves (no remembered map given),
-/// shared by every caller in the process.
-pub static WINDOW_GUIDES: GuideCache = GuideCache::new(16, 2000);

@@ -162,6 +162,7 @@ impl<'m> MissionRun<'m> {
             field: &mission.field,
             config: &mission.config,
             guide: self.memory.guide.as_ref(),
+            guide_cache: None,
             warm_start: self.previous.as_ref().map(|p| &p[1..]),
             deadline: self.deadline,
         };
