@@ -119,6 +119,7 @@ impl ConstraintKind for Length {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use proptest::prelude::*;

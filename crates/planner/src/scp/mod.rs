@@ -5,9 +5,12 @@
 //!
 //! The decision variables are the points the chain leaves free: the end point
 //! P2 of each segment (and P1 of the first one when the start velocity is
-//! free). Every control point is an affine function of them with the same
-//! coefficient on x and y, because C1 continuity (P1_{i+1} = 2 P2_i − P1_i)
-//! and P0_{i+1} = P2_i are linear and act on both coordinates alike.
+//! free). Every control point is an affine function of them (`chain`).
+//!
+//! Each kind of constraint is a `ConstraintKind` in a file of its own, and
+//! the loop walks the list `KINDS`; the objective (`objective`) and the
+//! trust region are the loop's own. The subproblem's assembly and the
+//! Clarabel call are in `subproblem`.
 
 mod chain;
 mod kind;
@@ -180,6 +183,8 @@ impl ScpStats {
     }
 }
 
+/// The result of one run: the final iterate (polished when that passed the
+/// exact check), its curves, exact objective and check, and the counters.
 #[derive(Debug, Clone)]
 pub struct ScpOutcome {
     pub z: Vec<f64>,
@@ -369,7 +374,7 @@ impl Linearization {
     }
 }
 
-/// The SCP of one window.
+/// The SCP of one window: built once per problem, then `run` from a start.
 pub struct Solver<'p, 'a> {
     cx: Context<'p, 'a>,
     stats: ScpStats,
@@ -407,6 +412,7 @@ struct Step {
 }
 
 impl<'p, 'a> Solver<'p, 'a> {
+    /// A solver for `problem`, to convergence unless made `receding`.
     pub fn new(problem: &'p WindowProblem<'a>) -> Self {
         Solver {
             cx: Context::new(problem),
