@@ -1,0 +1,685 @@
+//! Sequential convex programming for one window: convexify around the current
+//! iterate, solve the convex subproblem with Clarabel inside a trust region,
+//! and accept or reject the step by comparing the true merit's decrease with
+//! the one the model predicted.
+//!
+//! The decision variables are the points the chain leaves free: the end point
+//! P2 of each segment (and P1 of the first one when the start velocity is
+//! free). Every control point is an affine function of them (`chain`).
+//!
+//! Each kind of constraint is a `ConstraintKind` in a file of its own, and
+//! the loop walks the list `KINDS`; the objective (`objective`) and the
+//! trust region are the loop's own. The subproblem's assembly and the
+//! Clarabel call are in `subproblem`.
+
+mod chain;
+mod kind;
+mod objective;
+mod rows;
+mod subproblem;
+
+use crate::bezier::{QuadBezier, Vec2};
+use crate::check::{check_chain, Tolerance, Verdict};
+use crate::guidance::{GuideMap, ToGo};
+use crate::limits::Limits;
+use crate::objectives::CostContext;
+use crate::obstacles::Obstacle;
+use kind::{linearized, ConstraintKind, Context, Iterate, Linearize, Tally, Trial};
+use objective::ObjectiveModel;
+use std::time::Instant;
+
+/// Declares each constraint kind's module and lists the kinds in the order
+/// the SCP walks them (see `kind`): a new kind is a new file and one entry
+/// here.
+macro_rules! constraint_kinds {
+    ($($module:ident :: $kind:ident),* $(,)?) => {
+        $(mod $module;)*
+        const KINDS: &[Linearize] = &[$(linearized::<$module::$kind>),*];
+    };
+}
+
+constraint_kinds![
+    length::Length,
+    turn::Turn,
+    speed::Speed,
+    energy_cap::EnergyCap,
+    obstacles::Obstacles,
+    holding::Holding,
+];
+
+/// Tuning of the SCP loop. The margins keep a linearised optimum inside the
+/// exact limits, so the exact check passes without slack.
+#[derive(Debug, Clone, Copy)]
+pub struct ScpSettings {
+    /// de Casteljau sub-curves per segment whose hulls must clear obstacles.
+    pub subcurves: usize,
+    /// The same for viability-tail segments: coarser hulls are conservative,
+    /// and the tail only has to show that the plan can go on.
+    pub tail_subcurves: usize,
+    /// Gauss–Legendre nodes of the arc-length and energy models.
+    pub quadrature_nodes: usize,
+    pub max_iterations: usize,
+    pub initial_trust_radius: f64,
+    pub max_trust_radius: f64,
+    pub min_trust_radius: f64,
+    /// Exact-penalty weight on constraint violation (objective units per
+    /// metre of violation, or per unit of relative curvature excess).
+    pub penalty: f64,
+    /// Obstacle pairs whose hull is farther than √2·Δ + buffer from the circle
+    /// stay out of the subproblem (and are still judged exactly in the merit).
+    pub screen_buffer: f64,
+    pub radius_margin: f64,
+    pub length_margin: f64,
+    pub turn_margin_relative: f64,
+    /// Stop when the model predicts less decrease than this (scaled units).
+    pub tolerance: f64,
+    /// Soft preference for windows that end with room to hold: merit per
+    /// metre by which the holding circle at the window's end cuts into a
+    /// static obstacle. Zero turns it off.
+    pub loiter_weight: f64,
+    /// Real-time iteration, for receding-horizon windows
+    /// (`Solver::receding`): after this many accepted steps, stop at the
+    /// first iterate that passes the exact check instead of running to
+    /// convergence. The next window starts from this plan shifted, so the
+    /// optimisation carries on across windows. Arriving windows and
+    /// full-knowledge solves run to convergence. Zero never stops early.
+    /// Limiting it to the warm start (fresh guesses to convergence) arrived
+    /// less often in measurement: 1,369 against 1,377 of 1,380 missions.
+    pub early_accept_after: usize,
+    /// Give a start up when its violation has not halved over this many
+    /// accepted steps: it is converging to an infeasible point, and the
+    /// next start is cheaper than the remaining iterations. Zero never.
+    pub stall_steps: usize,
+    /// The early stop also waits until a step's predicted decrease is below
+    /// this (scaled merit units): a step that still had much to gain has
+    /// not settled.
+    pub early_tolerance: f64,
+    /// An iterate the exact check rejects, but whose violation (metres, as
+    /// the merit prices it) is below this, gets one polishing step inside a
+    /// trust region of `polish_trust` (see `Solver::polish`). Zero never.
+    pub polish_below: f64,
+    pub polish_trust: f64,
+}
+
+impl Default for ScpSettings {
+    fn default() -> Self {
+        ScpSettings {
+            subcurves: 4,
+            tail_subcurves: 2,
+            quadrature_nodes: 4,
+            max_iterations: 30,
+            initial_trust_radius: 2.0,
+            max_trust_radius: 2.0,
+            min_trust_radius: 1e-4,
+            penalty: 100.0,
+            screen_buffer: 0.5,
+            radius_margin: 1e-5,
+            length_margin: 1e-6,
+            turn_margin_relative: 2e-5,
+            tolerance: 1e-3,
+            loiter_weight: 0.5,
+            early_accept_after: 1,
+            stall_steps: 3,
+            early_tolerance: 0.1,
+            polish_below: 1e-2,
+            polish_trust: 0.05,
+        }
+    }
+}
+
+/// One convex-programming problem: a chain of `segments` from a fixed start.
+#[derive(Debug, Clone)]
+pub struct WindowProblem<'a> {
+    pub start: Vec2,
+    /// P1 − P0 of the first segment (= v Δt / 2); `None` leaves it free.
+    pub start_tangent: Option<Vec2>,
+    pub start_time: f64,
+    pub segments: usize,
+    /// Unscored segments after the planned ones that must still be flyable:
+    /// a plan is only kept if it does not end where the aircraft cannot go
+    /// on (a viability tail; ignored when the window arrives).
+    pub tail: usize,
+    pub goal: Vec2,
+    /// The chain must end exactly at the goal.
+    pub terminal: bool,
+    /// The last segment may be shorter than ℓ_min (arrival fallback).
+    pub short_last: bool,
+    pub obstacles: &'a [Obstacle],
+    /// Shortest-path cost-to-go around the remembered static obstacles;
+    /// `None` scores the rest of the way by the straight line, as the paper.
+    pub guide: Option<&'a GuideMap>,
+    pub limits: Limits,
+    pub cost: CostContext,
+    pub settings: ScpSettings,
+    /// Radius of the holding circle the window's end should leave room for
+    /// (soft, see `ScpSettings::loiter_weight`); `None` for no preference.
+    pub loiter_radius: Option<f64>,
+}
+
+/// Counters that the window and mission reports aggregate.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ScpStats {
+    pub iterations: usize,
+    pub solves: usize,
+    pub rejected_steps: usize,
+    pub solver_failures: usize,
+    pub max_rows: usize,
+    /// Time inside Clarabel, ms.
+    pub solver_ms: f64,
+    /// Interior-point iterations summed over solves.
+    pub ipm_iterations: usize,
+}
+
+impl ScpStats {
+    /// Adds another run's counters (maxima for the row count).
+    pub fn absorb(&mut self, other: &ScpStats) {
+        self.iterations += other.iterations;
+        self.solves += other.solves;
+        self.rejected_steps += other.rejected_steps;
+        self.solver_failures += other.solver_failures;
+        self.max_rows = self.max_rows.max(other.max_rows);
+        self.solver_ms += other.solver_ms;
+        self.ipm_iterations += other.ipm_iterations;
+    }
+}
+
+/// The result of one run: the final iterate (polished when that passed the
+/// exact check), its curves, exact objective and check, and the counters.
+#[derive(Debug, Clone)]
+pub struct ScpOutcome {
+    pub z: Vec<f64>,
+    pub curves: Vec<QuadBezier>,
+    pub objective: f64,
+    pub verdict: Verdict,
+    pub stats: ScpStats,
+}
+
+#[cfg(test)]
+impl<'a> WindowProblem<'a> {
+    /// A window from the origin under `config`'s limits, cost and settings:
+    /// no guide, no tail, no holding preference.
+    pub(crate) fn for_test(
+        config: &crate::horizon::PlannerConfig,
+        start_tangent: Option<Vec2>,
+        goal: Vec2,
+        segments: usize,
+        terminal: bool,
+        obstacles: &'a [Obstacle],
+    ) -> Self {
+        WindowProblem {
+            start: Vec2::zeros(),
+            start_tangent,
+            start_time: 0.0,
+            segments,
+            tail: 0,
+            goal,
+            terminal,
+            short_last: false,
+            obstacles,
+            guide: None,
+            limits: config.limits,
+            cost: config.cost(),
+            settings: config.scp,
+            loiter_radius: None,
+        }
+    }
+}
+
+impl<'a> WindowProblem<'a> {
+    fn free_start_tangent(&self) -> bool {
+        self.start_tangent.is_none()
+    }
+
+    /// Number of free points (each contributes x and y to z).
+    pub fn free_points(&self) -> usize {
+        self.free_start_tangent() as usize + self.total_segments() - self.terminal as usize
+    }
+
+    /// The planned segments and the viability tail.
+    pub fn total_segments(&self) -> usize {
+        self.segments + if self.terminal { 0 } else { self.tail }
+    }
+
+    /// The planned part of a chain, the one the objective scores.
+    pub fn scored<'c>(&self, curves: &'c [QuadBezier]) -> &'c [QuadBezier] {
+        &curves[..self.segments.min(curves.len())]
+    }
+
+    fn scored_end(&self, curves: &[QuadBezier]) -> Vec2 {
+        self.scored(curves).last().map_or(self.start, |c| c.p[2])
+    }
+
+    /// Segment i ends at the goal: the last planned one of a terminal
+    /// window.
+    fn ends_at_goal(&self, i: usize) -> bool {
+        self.terminal && i + 1 == self.segments
+    }
+
+    /// Segment i may be shorter than ℓ_min and slower than the speed floor:
+    /// the last one, when the window allows it (`short_last`).
+    fn may_be_short(&self, i: usize) -> bool {
+        self.short_last && i + 1 == self.total_segments()
+    }
+
+    /// The curves of the chain at decision vector z.
+    pub fn curves(&self, z: &[f64]) -> Vec<QuadBezier> {
+        let mut k = 0;
+        let take = |k: &mut usize| {
+            let p = Vec2::new(z[2 * *k], z[2 * *k + 1]);
+            *k += 1;
+            p
+        };
+        let mut p0 = self.start;
+        let mut p1 = match self.start_tangent {
+            Some(t) => self.start + t,
+            None => take(&mut k),
+        };
+        let mut out = Vec::with_capacity(self.total_segments());
+        for i in 0..self.total_segments() {
+            let p2 = if self.ends_at_goal(i) {
+                self.goal
+            } else {
+                take(&mut k)
+            };
+            out.push(QuadBezier::new(p0, p1, p2));
+            p1 = p2 * 2.0 - p1;
+            p0 = p2;
+        }
+        out
+    }
+
+    /// The decision vector that reproduces `curves` (their free points).
+    pub fn decision_vector(&self, curves: &[QuadBezier]) -> Vec<f64> {
+        let mut z = Vec::with_capacity(2 * self.free_points());
+        if self.free_start_tangent() {
+            z.extend([curves[0].p[1].x, curves[0].p[1].y]);
+        }
+        for (i, c) in curves.iter().enumerate().take(self.total_segments()) {
+            if !self.ends_at_goal(i) {
+                z.extend([c.p[2].x, c.p[2].y]);
+            }
+        }
+        z
+    }
+
+    /// The cost-to-go from `x`: the guide's when there is one and it reaches
+    /// the goal, else the straight line.
+    pub fn to_go(&self, x: Vec2) -> ToGo {
+        self.guide.and_then(|g| g.cost_to_go(x)).unwrap_or(ToGo {
+            waypoint: self.goal,
+            rest: 0.0,
+            circle: None,
+        })
+    }
+
+    /// The exact objective, in objective units, as the mission reports it.
+    pub fn exact_objective(&self, curves: &[QuadBezier]) -> f64 {
+        let end = self.scored_end(curves);
+        let to_go = if self.terminal {
+            (self.goal - end).norm()
+        } else {
+            self.to_go(end).distance_from(end)
+        };
+        self.cost.evaluate_with_to_go(self.scored(curves), to_go)
+    }
+
+    /// The exact check of a chain from this window's start.
+    pub fn verify(&self, curves: &[QuadBezier]) -> Verdict {
+        check_chain(
+            curves,
+            self.start_time,
+            &self.limits,
+            self.obstacles,
+            self.short_last,
+            &Tolerance::default(),
+        )
+    }
+}
+/// Everything the subproblem and the model merit share at one iterate.
+struct Linearization {
+    at: Iterate,
+    objective: ObjectiveModel,
+    /// Each kind of `KINDS`, linearised, in the list's order.
+    kinds: Vec<Box<dyn ConstraintKind>>,
+}
+
+impl Linearization {
+    /// The model's violation at a trial point: segment by segment each
+    /// kind's, then each kind's window rows.
+    fn model_tally(&self, cx: &Context, trial: &Trial) -> Tally {
+        let mut tally = Tally::default();
+        for i in 0..trial.curves.len() {
+            for kind in &self.kinds {
+                kind.segment_model_violation(cx, trial, i, &mut tally);
+            }
+        }
+        for kind in &self.kinds {
+            kind.window_model_violation(cx, trial, &mut tally);
+        }
+        tally
+    }
+
+    /// The exact violation of `curves`, in the same order.
+    fn tally(&self, cx: &Context, curves: &[QuadBezier]) -> Tally {
+        let mut tally = Tally::default();
+        for i in 0..curves.len() {
+            for kind in &self.kinds {
+                kind.segment_violation(cx, &self.at, curves, i, &mut tally);
+            }
+        }
+        for kind in &self.kinds {
+            kind.window_violation(cx, &self.at, curves, &mut tally);
+        }
+        tally
+    }
+}
+
+/// The SCP of one window: built once per problem, then `run` from a start.
+pub struct Solver<'p, 'a> {
+    cx: Context<'p, 'a>,
+    stats: ScpStats,
+    receding: bool,
+}
+
+/// Where a run stands between iterations.
+struct Search {
+    z: Vec<f64>,
+    curves: Vec<QuadBezier>,
+    trust: f64,
+    accepted: usize,
+    /// The violation after each accepted step.
+    violations: Vec<f64>,
+    /// The exact check of the iterate the early stop accepted, reused.
+    settled: Option<Verdict>,
+}
+
+impl Search {
+    /// The trust region has shrunk below `min`: no step is left to try.
+    fn collapsed(&self, min: f64) -> bool {
+        self.trust < min
+    }
+}
+
+/// A step the ratio test accepts.
+struct Step {
+    z: Vec<f64>,
+    curves: Vec<QuadBezier>,
+    ratio: f64,
+    /// Its length (∞-norm over z).
+    length: f64,
+    predicted: f64,
+    violation: f64,
+}
+
+impl<'p, 'a> Solver<'p, 'a> {
+    /// A solver for `problem`, to convergence unless made `receding`.
+    pub fn new(problem: &'p WindowProblem<'a>) -> Self {
+        Solver {
+            cx: Context::new(problem),
+            stats: ScpStats::default(),
+            receding: false,
+        }
+    }
+
+    /// The plan is one receding-horizon window, re-optimised by the next
+    /// one, so the real-time-iteration stop (`ScpSettings::early_accept_after`)
+    /// applies. Full-knowledge solves leave it off.
+    pub fn receding(mut self) -> Self {
+        self.receding = true;
+        self
+    }
+
+    fn linearize(&self, z: &[f64], curves: &[QuadBezier], trust: f64) -> Linearization {
+        let at = Iterate::new(&self.cx, z, curves);
+        Linearization {
+            objective: ObjectiveModel::at(&self.cx, curves),
+            kinds: KINDS.iter().map(|k| k(&self.cx, &at, trust)).collect(),
+            at,
+        }
+    }
+
+    /// The model's value (objective + penalty), a function of z alone.
+    fn model_merit(&self, lin: &Linearization, z: &[f64], curves: &[QuadBezier]) -> f64 {
+        let p = self.cx.problem;
+        let scale = p.objective_scale();
+        let mu = p.settings.penalty;
+        let f = lin.objective.model_value(&self.cx, &lin.at, curves);
+        let tally = lin.model_tally(&self.cx, &Trial::new(&lin.at, z, curves));
+        f / scale + mu * tally.violation + tally.soft
+    }
+
+    /// The true merit: exact objective and exact nonlinear constraints, with
+    /// obstacle pairs judged by the same half-plane rows the subproblem used.
+    /// Also returns the violation part (unweighted).
+    fn true_merit(&self, lin: &Linearization, curves: &[QuadBezier]) -> (f64, f64) {
+        let p = self.cx.problem;
+        let f = p.exact_merit_objective(curves);
+        let tally = lin.tally(&self.cx, curves);
+        (
+            f / p.objective_scale() + p.settings.penalty * tally.violation + tally.soft,
+            tally.violation,
+        )
+    }
+
+    /// Constraint violation as the merit prices it: exact limits, obstacle
+    /// pairs by the subproblem's half-plane rows plus exact clearance for
+    /// the pairs screened out.
+    fn violation(&self, lin: &Linearization, curves: &[QuadBezier]) -> f64 {
+        lin.tally(&self.cx, curves).violation
+    }
+
+    /// One more step, inside a small trust region, from an iterate that the
+    /// exact check rejects by a hair. The length and obstacle models carry
+    /// corrections from the previous linearisation, so the step that ends
+    /// the run can overshoot a limit it is pressed against by the square of
+    /// its length (measured: ℓ_max exceeded by 1e-6 to 6e-5 m on 6% of
+    /// time-objective warm starts, each then dropped for a fresh start
+    /// costing about ten solves). Relinearised at the iterate itself, the
+    /// model is exact there, and a step this short brings it back inside.
+    fn polish(
+        &mut self,
+        z: &[f64],
+        curves: &[QuadBezier],
+    ) -> Option<(Vec<f64>, Vec<QuadBezier>, Verdict)> {
+        let p = self.cx.problem;
+        let (mut z, mut curves) = (z.to_vec(), curves.to_vec());
+        for _ in 0..2 {
+            let lin = self.linearize(&z, &curves, p.settings.polish_trust);
+            let violation = self.violation(&lin, &curves);
+            if violation > p.settings.polish_below {
+                return None;
+            }
+            // Room for the repair and little more: a longer step buys
+            // objective and brings the model's error back with it.
+            let trust =
+                (4.0 * violation).clamp(p.settings.min_trust_radius, p.settings.polish_trust);
+            self.stats.iterations += 1;
+            z = self.solve_subproblem(&lin, trust)?;
+            curves = p.curves(&z);
+            let verdict = p.verify(&curves);
+            if verdict.is_feasible() {
+                return Some((z, curves, verdict));
+            }
+        }
+        None
+    }
+
+    /// Runs SCP from `z0` until the model predicts no further decrease, the
+    /// trust region collapses, the iteration cap, or `deadline`.
+    pub fn run(mut self, z0: Vec<f64>, deadline: Option<Instant>) -> ScpOutcome {
+        let p = self.cx.problem;
+        let s = p.settings;
+        let mut search = Search {
+            curves: p.curves(&z0),
+            z: z0,
+            trust: s.initial_trust_radius,
+            accepted: 0,
+            violations: Vec::new(),
+            settled: None,
+        };
+        for _ in 0..s.max_iterations {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                break;
+            }
+            if !self.iterate(&mut search) {
+                break;
+            }
+        }
+        let Search {
+            mut z, mut curves, ..
+        } = search;
+        let mut verdict = search.settled.unwrap_or_else(|| p.verify(&curves));
+        if !verdict.is_feasible() && s.polish_below > 0.0 {
+            if let Some((z_p, curves_p, verdict_p)) = self.polish(&z, &curves) {
+                (z, curves, verdict) = (z_p, curves_p, verdict_p);
+            }
+        }
+        ScpOutcome {
+            objective: p.exact_objective(&curves),
+            z,
+            curves,
+            verdict,
+            stats: self.stats,
+        }
+    }
+
+    /// One SCP iteration: linearise, solve, and accept or reject the step
+    /// by the ratio of the true merit's decrease to the model's. False
+    /// when the run is over.
+    fn iterate(&mut self, search: &mut Search) -> bool {
+        let p = self.cx.problem;
+        let s = p.settings;
+        self.stats.iterations += 1;
+        let lin = self.linearize(&search.z, &search.curves, search.trust);
+        let Some(z_new) = self.solve_subproblem(&lin, search.trust) else {
+            self.stats.rejected_steps += 1;
+            search.trust *= 0.25;
+            return !search.collapsed(s.min_trust_radius);
+        };
+        let new_curves = p.curves(&z_new);
+        let model_old = self.model_merit(&lin, &search.z, &search.curves);
+        let model_new = self.model_merit(&lin, &z_new, &new_curves);
+        let predicted = model_old - model_new;
+        if predicted <= s.tolerance * 1e-3 {
+            return false;
+        }
+        let (merit_new, violation_new) = self.true_merit(&lin, &new_curves);
+        let actual = self.true_merit(&lin, &search.curves).0 - merit_new;
+        let ratio = actual / predicted;
+        let length = search
+            .z
+            .iter()
+            .zip(&z_new)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        if ratio >= 0.1 {
+            let step = Step {
+                z: z_new,
+                curves: new_curves,
+                ratio,
+                length,
+                predicted,
+                violation: violation_new,
+            };
+            if !self.accept(search, step) {
+                return false;
+            }
+        } else {
+            self.stats.rejected_steps += 1;
+            search.trust = 0.4 * length.min(search.trust);
+        }
+        !search.collapsed(s.min_trust_radius)
+    }
+
+    /// Takes an accepted step and adapts the trust region. False when the
+    /// run is over: converged, stalled, or (receding) settled early.
+    fn accept(&self, search: &mut Search, step: Step) -> bool {
+        let p = self.cx.problem;
+        let s = p.settings;
+        search.z = step.z;
+        search.curves = step.curves;
+        if step.ratio > 0.75 && step.length > 0.9 * search.trust {
+            search.trust = (2.0 * search.trust).min(s.max_trust_radius);
+        } else if step.ratio < 0.25 {
+            search.trust *= 0.5;
+        }
+        if step.predicted < s.tolerance {
+            return false;
+        }
+        search.accepted += 1;
+        search.violations.push(step.violation);
+        let v = &search.violations;
+        if s.stall_steps > 0 && v.len() > s.stall_steps {
+            let now = v[v.len() - 1];
+            let before = v[v.len() - 1 - s.stall_steps];
+            if now > 1e-6 && now > 0.5 * before {
+                return false;
+            }
+        }
+        // An arriving window has no next window to carry on the
+        // optimisation, and is small: it runs to convergence.
+        if self.receding
+            && s.early_accept_after > 0
+            && !p.terminal
+            && search.accepted >= s.early_accept_after
+            && step.predicted < s.early_tolerance
+        {
+            let check = p.verify(&search.curves);
+            if check.violations.is_empty() {
+                search.settled = Some(check);
+                return false;
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A straight two-segment window flown at `length` per segment.
+    fn straight_window(length: f64) -> (WindowProblem<'static>, Vec<QuadBezier>) {
+        let config = crate::horizon::PlannerConfig::default();
+        let problem = WindowProblem::for_test(
+            &config,
+            Some(Vec2::new(0.5 * length, 0.0)),
+            Vec2::new(100.0, 0.0),
+            2,
+            false,
+            &[],
+        );
+        let curves = (0..2)
+            .map(|i| {
+                let x = i as f64 * length;
+                QuadBezier::new(
+                    Vec2::new(x, 0.0),
+                    Vec2::new(x + 0.5 * length, 0.0),
+                    Vec2::new(x + length, 0.0),
+                )
+            })
+            .collect();
+        (problem, curves)
+    }
+
+    #[test]
+    fn polishing_brings_a_hair_over_length_limit_back_inside() {
+        let (problem, curves) = straight_window(15.0 + 2e-5);
+        assert!(!problem.verify(&curves).is_feasible());
+        let z = problem.decision_vector(&curves);
+        let (_, polished, verdict) = Solver::new(&problem)
+            .polish(&z, &curves)
+            .expect("a polishing step");
+        assert!(verdict.is_feasible(), "{:?}", verdict.violations);
+        assert!(problem.verify(&polished).is_feasible());
+        for (a, b) in curves.iter().zip(&polished) {
+            for l in 0..3 {
+                assert!((a.p[l] - b.p[l]).norm() < 1e-3);
+            }
+        }
+        // A real violation is the SCP's to fix, not the polish's.
+        let (problem, curves) = straight_window(16.0);
+        let z = problem.decision_vector(&curves);
+        assert!(Solver::new(&problem).polish(&z, &curves).is_none());
+    }
+}
