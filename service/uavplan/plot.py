@@ -112,7 +112,15 @@ def plot_mission(
         lc.set_array(speeds)
         ax.add_collection(lc)
         joints = [s["control_points"][2] for s in segments]
-        ax.scatter(*zip(*joints, strict=True), s=6, c="white", edgecolors="#111418", linewidths=0.5, zorder=7)
+        ax.scatter(
+            [j[0] for j in joints],
+            [j[1] for j in joints],
+            s=6,
+            c="white",
+            edgecolors="#111418",
+            linewidths=0.5,
+            zorder=7,
+        )
         cb = fig.colorbar(lc, ax=ax, shrink=0.7, pad=0.02)
         cb.set_label("speed [m/s]")
         if scenario.get("dynamic_obstacles"):

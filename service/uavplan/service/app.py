@@ -214,7 +214,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
-        items = [
+        items: list[tuple[str | None, str]] = [
             ("body", f"invalid JSON: {e.get('ctx', {}).get('error', 'decode error')}")
             if e.get("type") == "json_invalid"
             else (_loc(tuple(e.get("loc", ()))), _reason(e))
@@ -327,8 +327,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for r in rows.tolist()
         ]
 
-    err = {"model": schemas.ErrorResponse}
-    common = {401: err, 413: err, 422: err, 503: err}
+    err: dict[str, Any] = {"model": schemas.ErrorResponse}
+    common: dict[int | str, dict[str, Any]] = {401: err, 413: err, 422: err, 503: err}
 
     # --- routes ----------------------------------------------------------------
 

@@ -42,18 +42,17 @@ StartPolicy = Literal["paper", "first_feasible"]
 GuidanceMode = Literal["paper", "shortest_path"]
 
 
-def _num(**constraints: float) -> Any:
-    """A JSON number (ints too, never strings or booleans), finite, within the bounds."""
-    return Annotated[float, Field(strict=True, allow_inf_nan=False, **constraints)]
-
-
-Finite = _num()
-Coord = _num(ge=-COORD_BOUND, le=COORD_BOUND)
+# Each number type is a JSON number (ints too, never strings or booleans), finite, within its bounds.
+# They are spelt out (not built by a helper) so that a type checker sees them as type aliases.
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Coord = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-COORD_BOUND, le=COORD_BOUND)]
 Point = Annotated[tuple[Coord, Coord], Field(description="[x, y], metres")]
 Velocity = Annotated[tuple[Coord, Coord], Field(description="[vx, vy], m/s")]
-PositiveLength = _num(gt=0, le=COORD_BOUND)
-NonNegLength = _num(ge=0, le=COORD_BOUND)
-Time = _num(ge=-COORD_BOUND, le=COORD_BOUND)
+PositiveLength = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=COORD_BOUND)]
+NonNegLength = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le=COORD_BOUND)]
+Time = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-COORD_BOUND, le=COORD_BOUND)]
+SegmentTime = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=MIN_SEGMENT_TIME, le=COORD_BOUND)]
+Fraction = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)]
 Count = Annotated[int, Field(strict=True)]
 
 
@@ -81,9 +80,7 @@ class DynamicObstacle(Strict):
 
 
 class Limits(Strict):
-    segment_time: _num(ge=MIN_SEGMENT_TIME, le=COORD_BOUND) = Field(
-        default=_LIM["segment_time"], description="s per segment"
-    )
+    segment_time: SegmentTime = Field(default=_LIM["segment_time"], description="s per segment")
     min_length: PositiveLength = Field(default=_LIM["min_length"], description="m per segment")
     max_length: PositiveLength = Field(
         default=_LIM["max_length"], description="m per segment; > min_length", validate_default=True
@@ -105,7 +102,7 @@ class Aircraft(Strict):
     parasite_area: PositiveLength = Field(default=_AIR["parasite_area"], description="m^2")
     weight: PositiveLength = Field(default=_AIR["weight"], description="N")
     span: PositiveLength = Field(default=_AIR["span"], description="m")
-    oswald_efficiency: _num(gt=0, le=1) = _AIR["oswald_efficiency"]
+    oswald_efficiency: Fraction = _AIR["oswald_efficiency"]
 
 
 class State(Strict):
@@ -130,8 +127,8 @@ class WarmSegment(BaseModel):
     speed: NonNegLength | None = None
 
 
-BudgetMs = _num(gt=0, le=3_600_000)
-SamplesHz = _num(gt=0, le=1000)
+BudgetMs = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=3_600_000)]
+SamplesHz = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1000)]
 
 
 def sample_count(rate_hz: float, segments: int, segment_time: float) -> int:
