@@ -3,10 +3,10 @@
 The Kubernetes manifests and compose.yaml are parsed with PyYAML and checked for the
 properties the deployment relies on: probes on the right paths, resource requests and
 limits, a non-root security context, selectors that match, an HPA that targets the
-Deployment, and ports that agree with UAVPLAN_PORT. When kubernetes-validate is
-installed, the manifests are also validated against its bundled (offline) OpenAPI
-schemas. Nothing here needs Docker or a cluster; docker/smoke.sh builds and runs the
-real image.
+Deployment, and ports that agree with UAVPLAN_PORT. The manifests are also validated
+(strictly: unknown fields fail) against the Kubernetes OpenAPI schemas that
+kubernetes-validate bundles, offline. Nothing here needs Docker, a cluster or a network;
+docker/smoke.sh builds and runs the real image.
 """
 
 from __future__ import annotations
@@ -205,7 +205,11 @@ def test_pdb_selects_the_pods(k8s):
 
 
 def test_schema_validation_offline(k8s):
-    kv = pytest.importorskip("kubernetes_validate")
+    # kubernetes-validate (test extra) ships the Kubernetes OpenAPI schemas as JSON files in the
+    # package, so this needs no network; an import failure here is a broken install, not a skip.
+    import kubernetes_validate as kv
+
+    assert {"Deployment", "Service", "HorizontalPodAutoscaler"} <= set(k8s)
     for kind, doc in k8s.items():
         doc = {k: v for k, v in doc.items() if k != "_file"}
         try:
