@@ -273,14 +273,87 @@ def test_defaults_report_guidance_and_start_policy():
         assert window(start_policy=p).status == "ok"
 
 
+# A straight channel 12 m wide between two walls of overlapping r = 3 circles (centres at y = +-9,
+# every 4 m from x = 20 to 200), flown along its axis toward a goal 60 m past its end. A holding
+# circle of radius R ~ 7.1 m (diameter 14.2 m) cannot lie in the 13.5 m between the walls' solid
+# bands, so no plan that ends in the channel has room to hold, and the flag must be false there.
+CHANNEL_WALLS = [{"center": [float(x), s * 9.0], "radius": 3.0} for x in range(20, 201, 4) for s in (1, -1)]
+CHANNEL = {
+    "start": [0.0, 0.0],
+    "start_velocity": [12.0, 0.0],
+    "goal": [260.0, 0.0],
+    "static_obstacles": CHANNEL_WALLS,
+}
+
+
+def _s_bend() -> dict:
+    """Two walls of overlapping r = 3 circles (every 4 m, x = -60..60) at y = 50 and 57, each with a
+    2 m gap (one circle left out: x = 0 in the first, x = 24 in the second). The point-mass guide
+    threads the gaps along the 1 m slot between the walls; an aircraft with a 5 m turn radius
+    cannot turn from a gap 6 m deep into that slot, so it must stall in front of the first wall
+    until the stuck detector gives that corridor up and the guide leads round a wall's end."""
+
+    def wall(y: float, gap_x: float) -> list[dict]:
+        return [{"center": [float(x), y], "radius": 3.0} for x in range(-60, 61, 4) if x != gap_x]
+
+    return {
+        "start": [0.0, 0.0],
+        "start_velocity": [0.0, 12.0],
+        "goal": [24.0, 120.0],
+        "static_obstacles": wall(50.0, 0) + wall(57.0, 24),
+        "guidance": "shortest_path",
+    }
+
+
 @pytest.mark.parametrize("guidance", GUIDANCE_MODES)
 def test_room_to_hold_and_reroutes_are_reported(guidance):
-    w = window(guidance=guidance).to_dict()
-    assert isinstance(w["room_to_hold"], bool)
-    doc = {**scenarios.figure10("code"), "guidance": guidance}
-    m = uavplan.plan_mission(doc).to_dict()
-    assert type(m["reroutes"]) is int and m["reroutes"] >= 0
-    assert m["windows"] and all(isinstance(win["room_to_hold"], bool) for win in m["windows"])
+    limits = uavplan.defaults()["limits"]
+    radius = _loiter_radius(limits)
+    fov = uavplan.defaults()["segments_per_window"] * limits["max_length"]
+
+    # Window answers: the flag equals the independent check of the plan's end against the static
+    # obstacles that window saw, in an open field and at every state along the channel.
+    r = window(guidance=guidance)
+    seen = _in_view(STATICS, np.zeros(2), fov)
+    assert r.to_dict()["room_to_hold"] == (r.reached_goal or _ends_with_room(r.control_points, seen, radius))
+    doc = {**CHANNEL, "guidance": guidance}
+    mission = uavplan.plan_mission(doc)
+    m = mission.to_dict()
+    assert m["status"] == "reached_goal"
+    ends = np.vstack([[CHANNEL["start"]], mission.control_points[:, 2]])
+    starts = np.vstack(
+        [[CHANNEL["start_velocity"]], 2 * (mission.control_points[:, 2] - mission.control_points[:, 1])]
+    )
+    flags = []
+    for k, (p, v) in enumerate(zip(ends[:-1], starts[:-1], strict=True)):
+        state = {"position": p.tolist(), "velocity": v.tolist(), "time": float(k)}
+        w = uavplan.plan_window(state, CHANNEL["goal"], CHANNEL_WALLS, guidance=guidance)
+        seen = _in_view(CHANNEL_WALLS, p, fov)
+        expected = w.reached_goal or _ends_with_room(w.control_points, seen, radius)
+        assert w.to_dict()["room_to_hold"] == expected, (k, p)
+        flags.append(expected)
+    assert True in flags and False in flags, "the channel must give both answers"
+
+    # Mission answers: one flag per window, false wherever the window's end (at most m * l_max ahead
+    # of its start, and not behind it: no turn-round fits the channel) is deep in the channel, true
+    # for the window that arrives.
+    windows = m["windows"]
+    assert len(windows) == len(mission.control_points)
+    assert all(type(w["room_to_hold"]) is bool for w in windows)
+    deep = [k for k, p in enumerate(ends[:-1]) if 20 + radius <= p[0] and p[0] + fov + radius <= 200]
+    assert len(deep) >= 5
+    assert not any(windows[k]["room_to_hold"] for k in deep)
+    assert windows[-1]["room_to_hold"] is True
+
+    # Reroutes: along the channel every committed segment ends closer to the goal (the guide's way
+    # is the straight axis), so the stuck detector has nothing to act on.
+    to_go = np.linalg.norm(ends - np.asarray(CHANNEL["goal"]), axis=1)
+    assert np.all(np.diff(to_go) < 0)
+    assert type(m["reroutes"]) is int and m["reroutes"] == 0
+    if guidance == "shortest_path":
+        # In front of the S-bend the guide's corridor is unflyable: the detector must fire.
+        bend = uavplan.plan_mission(_s_bend()).to_dict()
+        assert 1 <= bend["reroutes"] <= 3, bend["status"]
 
 
 def _loiter_radius(limits: dict) -> float:
