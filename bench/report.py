@@ -968,9 +968,76 @@ def run_all(out: Path, quick: bool = False, scenario_dir: Path | None = None) ->
     return res
 
 
+# ---------------------------------------------------------------------------
+# The README's headline table
+# ---------------------------------------------------------------------------
+
+README = ROOT / "README.md"
+HEADLINE_START = "<!-- headline:start -->"
+HEADLINE_END = "<!-- headline:end -->"
+
+
+def headline_table(res: dict[str, Any]) -> str:
+    """The README's one table of measured figures: study 1 at the planner's defaults (start
+    policy, segments per window), per objective, and study 4's gap to full knowledge."""
+    d = res["uavplan_defaults"]
+    pol, m = d.get("start_policy", "first_feasible"), d.get("segments_per_window", 3)
+    rows = {
+        (r["set"], r["objective"]): r
+        for r in res["studies"]["success"]["rows"]
+        if r["policy"] == pol and r["m"] == m
+    }
+    gaps = {r["objective"]: r for r in res["studies"]["full_knowledge"]["rows"]}
+    body = []
+    for obj in res["config"]["objectives"]:
+        paper, dense = rows.get(("paper", obj)), rows.get(("dense", obj))
+        if paper is None or dense is None:
+            continue
+        gap = gaps.get(obj)
+        body.append(
+            [
+                obj,
+                f"{paper['arrived']}/{paper['missions']}",
+                f"{dense['arrived']}/{dense['missions']}",
+                str(paper["violations"] + dense["violations"]),
+                f"{_f(paper['window_ms_p50'], 2)} / {_f(paper['window_ms_p99'], 1)}",
+                "–" if gap is None else f"{_f(gap['gap_mean_pct'], 1)}% ({gap['paper_gap_pct']}%)",
+            ]
+        )
+    m_ = res["machine"]
+    return "\n".join(
+        [
+            _table(
+                [
+                    "objective",
+                    "paper fields arrived",
+                    "dense fields arrived",
+                    "verifier violations",
+                    "window p50 / p99 ms (paper fields)",
+                    "gap to full knowledge: ours (the paper's)",
+                ],
+                body,
+            ),
+            "",
+            f"Defaults (`{pol}`, m = {m}, guidance `{d.get('guidance', 'paper')}`, viability tail "
+            f"{d.get('viability_tail', 0)}); {m_['nproc']} shared cores, git {m_['git_commit']}, "
+            f"{m_['date_utc']}. Rendered from docs/benchmarks.json by `python -m bench render`.",
+        ]
+    )
+
+
+def readme_with_headline(text: str, res: dict[str, Any]) -> str:
+    """``text`` (the README) with the table between the headline markers rendered from ``res``."""
+    start, end = text.find(HEADLINE_START), text.find(HEADLINE_END)
+    if start < 0 or end < start:
+        raise ValueError(f"the README has no {HEADLINE_START} ... {HEADLINE_END} block")
+    return text[: start + len(HEADLINE_START)] + "\n" + headline_table(res) + "\n" + text[end:]
+
+
 def render(res: dict[str, Any], out: Path) -> None:
     """Write benchmarks.json, the plots and benchmarks.md from a results dict (or a saved
-    benchmarks.json: ``python -m bench render`` re-renders without re-running)."""
+    benchmarks.json: ``python -m bench render`` re-renders without re-running). Rendering into
+    the repository's docs/ also refreshes the README's headline table."""
     res["headline"] = headline(res["studies"])
     (out / "benchmarks.json").write_text(json.dumps(res, indent=1, default=_json_default) + "\n")
     img = out / "img"
@@ -979,6 +1046,8 @@ def render(res: dict[str, Any], out: Path) -> None:
     plot_mission(res, img / "mission.png")
     plot_figure7(res["studies"]["figure7"]["rows"], img / "figure7.png")
     (out / "benchmarks.md").write_text(markdown(res))
+    if out.resolve() == (ROOT / "docs").resolve() and README.exists():
+        README.write_text(readme_with_headline(README.read_text(), res))
 
 
 def _json_default(o: Any) -> Any:
