@@ -226,8 +226,16 @@ def test_no_obstacles_gives_null_clearance_not_an_error(client: TestClient) -> N
 
 
 def test_infeasible_window_is_200_with_reason(client: TestClient) -> None:
+    # Deciding infeasibility tries every start (72 here); the default 1 s budget ran out first on a
+    # loaded 2-core machine (a 503, not this answer), so the budget is made roomy.
     r = client.post(
-        "/plan", json={"state": {"position": [0, 0]}, "goal": [100, 100], "static_obstacles": RING}
+        "/plan",
+        json={
+            "state": {"position": [0, 0]},
+            "goal": [100, 100],
+            "static_obstacles": RING,
+            "time_budget_ms": 10000,
+        },
     )
     assert r.status_code == 200, r.text
     doc = r.json()
