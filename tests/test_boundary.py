@@ -122,3 +122,18 @@ def test_rust_sampling_matches_the_curve_and_is_capped() -> None:
         with pytest.raises(uavplan.InvalidInputError):
             m.sample(bad)
     assert verify_mission(m.to_dict(), scenarios.paper_random(3)).ok
+
+
+def test_the_guide_cache_belongs_to_its_planner_handle_and_is_bounded() -> None:
+    """Windows that build their own guide keep it in their handle's cache, never in a process global."""
+    small, other = uavplan.Planner(guide_cache_maps=2), uavplan.Planner()
+    for k in range(3):  # three different maps
+        statics = [{"center": [40.0 + k, 40.0], "radius": 6.0}]
+        r = uavplan.plan_window({"position": [0, 0]}, [100, 100], statics, planner=small)
+        assert r.to_dict()["guidance"] == "shortest_path"
+    assert small.guides_held == 2 and other.guides_held == 0
+    uavplan.plan_window({"position": [0, 0]}, [100, 100], [{"center": [50, 50], "radius": 5}], planner=other)
+    assert other.guides_held == 1 and small.guides_held == 2
+    off = uavplan.Planner(guide_cache_maps=0)
+    uavplan.plan_window({"position": [0, 0]}, [100, 100], [{"center": [50, 50], "radius": 5}], planner=off)
+    assert off.guides_held == 0

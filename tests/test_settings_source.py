@@ -108,7 +108,7 @@ def test_the_bounds_table_is_what_the_core_enforces() -> None:
         for value in _just_outside(bound):
             doc = _with(base, _core_field(path) if path != "segments_per_window" else "segments", value)
             with pytest.raises(uavplan.InvalidInputError) as e:
-                uavplan._core.plan_window(doc)
+                uavplan.Planner().plan_window(doc)
             want = path if path != "segments_per_window" else "segments_per_window"
             assert e.value.field == want, (path, value, e.value.field, e.value.reason)
 

@@ -682,6 +682,26 @@ impl std::fmt::Debug for GuideCache {
 }
 
 impl GuideCache {
+    /// How many guides it keeps at most.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The largest map (static circles) whose guide it keeps.
+    pub fn max_circles(&self) -> usize {
+        self.max_circles
+    }
+
+    /// How many guides it holds now.
+    pub fn len(&self) -> usize {
+        self.entries.lock().map_or(0, |e| e.len())
+    }
+
+    /// Whether it holds no guide.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// An empty cache keeping the `capacity` most recent guides of maps
     /// with at most `max_circles` circles.
     pub const fn new(capacity: usize, max_circles: usize) -> Self {

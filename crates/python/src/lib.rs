@@ -12,7 +12,7 @@ use planner::guidance::GuideCache;
 use planner::scenario::Scenario;
 use planner::PlanError;
 use pyo3::prelude::*;
-use results::{MissionResult, WindowResult};
+use results::{MissionResult, PlannedPath, WindowResult};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Runs `f` without the GIL; a panic becomes a `SolverError`.
@@ -51,11 +51,15 @@ impl Planner {
     }
 
     /// Plans one window from a request in the `POST /plan` document's shape.
-    fn plan_window(&self, py: Python<'_>, request: &Bound<'_, PyAny>) -> PyResult<WindowResult> {
+    fn plan_window(
+        &self,
+        py: Python<'_>,
+        request: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<WindowResult>> {
         let doc: WindowRequestDoc = convert::document(request)?;
         let guides = &self.guides;
         let response = guarded(py, move || api::run_window(&doc, guides))?;
-        Ok(WindowResult::new(response))
+        WindowResult::into_py(py, response)
     }
 
     /// Plans a whole mission from a scenario document.
@@ -66,7 +70,7 @@ impl Planner {
         scenario: &Bound<'_, PyAny>,
         full_knowledge: bool,
         time_budget_ms: Option<f64>,
-    ) -> PyResult<MissionResult> {
+    ) -> PyResult<Py<MissionResult>> {
         let doc: Scenario = convert::document(scenario)?;
         let mode = if full_knowledge {
             MissionMode::FullKnowledge
@@ -74,11 +78,22 @@ impl Planner {
             MissionMode::RecedingHorizon
         };
         let response = guarded(py, move || api::run_mission(&doc, mode, time_budget_ms))?;
-        Ok(MissionResult::new(response))
+        MissionResult::into_py(py, response)
+    }
+
+    /// How many guides the cache holds now (at most ``guide_cache_maps``).
+    #[getter]
+    fn guides_held(&self) -> usize {
+        self.guides.len()
     }
 
     fn __repr__(&self) -> String {
-        format!("Planner({:?})", self.guides)
+        format!(
+            "Planner(guide_cache_maps={}, guide_cache_max_circles={}, guides_held={})",
+            self.guides.capacity(),
+            self.guides.max_circles(),
+            self.guides.len()
+        )
     }
 }
 
@@ -97,6 +112,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
+    m.add_class::<PlannedPath>()?;
     m.add_class::<WindowResult>()?;
     m.add_class::<MissionResult>()?;
     m.add_class::<Planner>()?;

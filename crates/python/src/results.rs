@@ -68,63 +68,58 @@ impl Chain {
     }
 }
 
+/// An enum's wire name (`"ok"`, `"reached_goal"`), for reprs.
+fn wire_name<T: Serialize>(value: &T) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
+}
+
+/// A boolean as Python prints it.
+fn py_bool(b: bool) -> &'static str {
+    if b {
+        "True"
+    } else {
+        "False"
+    }
+}
+
 /// One field of the answer document as plain Python values.
 fn field<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
     to_python(py, value)
 }
 
-/// One window: ``segments`` (the first is flown, the rest look ahead).
-#[pyclass(frozen, module = "uavplan._core")]
-pub struct WindowResult {
-    doc: WindowResponseDoc,
+/// What every answer is: a chain of segments, to read as numpy arrays or
+/// sample, and whether it ends at the goal.
+#[pyclass(subclass, frozen, module = "uavplan._core")]
+pub struct PlannedPath {
+    docs: Vec<SegmentDoc>,
     chain: Chain,
+    reached_goal: bool,
 }
 
-impl WindowResult {
-    pub fn new(doc: WindowResponseDoc) -> Self {
-        let chain = Chain::new(&doc.segments);
-        WindowResult { doc, chain }
+impl PlannedPath {
+    fn new(docs: &[SegmentDoc], reached_goal: bool) -> Self {
+        PlannedPath {
+            docs: docs.to_vec(),
+            chain: Chain::new(docs),
+            reached_goal,
+        }
     }
 }
 
 #[pymethods]
-impl WindowResult {
-    /// ``"ok"``, or ``"deadline"`` when the time budget cut the search short.
-    #[getter]
-    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        field(py, &self.doc.status)
-    }
-    /// The plan ends exactly at the goal.
+impl PlannedPath {
+    /// The path ends exactly at the goal.
     #[getter]
     fn reached_goal(&self) -> bool {
-        self.doc.reached_goal
-    }
-    /// Segments to fly before planning again.
-    #[getter]
-    fn commit(&self) -> usize {
-        self.doc.commit
-    }
-    #[getter]
-    fn objective_value(&self) -> f64 {
-        self.doc.objective_value
-    }
-    /// Least exact clearance to the obstacles in view, m.
-    #[getter]
-    fn min_clearance(&self) -> f64 {
-        self.doc.min_clearance
+        self.reached_goal
     }
     /// The segments as documents (control points, times, length, speed).
     #[getter]
     fn segments<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        field(py, &self.doc.segments)
-    }
-    #[getter]
-    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        field(py, &self.doc.stats)
-    }
-    #[getter]
-    fn starts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        field(py, &self.doc.starts)
+        field(py, &self.docs)
     }
     /// Control points, shape (n, 3, 2), metres.
     #[getter]
@@ -135,10 +130,6 @@ impl WindowResult {
     #[getter]
     fn start_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.chain.start_times(py)
-    }
-    /// The answer as the document the service returns.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        field(py, &self.doc)
     }
     /// How many rows :meth:`sample` returns at ``rate_hz`` (0 without segments).
     fn sample_count(&self, py: Python<'_>, rate_hz: f64) -> PyResult<usize> {
@@ -157,28 +148,86 @@ impl WindowResult {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.chain.sample(py, rate_hz, max_samples)
     }
+}
+
+/// One window: ``segments`` (the first is flown, the rest look ahead).
+#[pyclass(extends = PlannedPath, frozen, module = "uavplan._core")]
+pub struct WindowResult {
+    doc: WindowResponseDoc,
+}
+
+impl WindowResult {
+    /// The answer as a Python object.
+    pub fn into_py(py: Python<'_>, doc: WindowResponseDoc) -> PyResult<Py<WindowResult>> {
+        let base = PlannedPath::new(&doc.segments, doc.reached_goal);
+        Py::new(
+            py,
+            PyClassInitializer::from(base).add_subclass(WindowResult { doc }),
+        )
+    }
+}
+
+#[pymethods]
+impl WindowResult {
+    /// ``"ok"``, or ``"deadline"`` when the time budget cut the search short.
+    #[getter]
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.status)
+    }
+    /// Segments to fly before planning again.
+    #[getter]
+    fn commit(&self) -> usize {
+        self.doc.commit
+    }
+    /// The plan's objective, in the objective's units.
+    #[getter]
+    fn objective_value(&self) -> f64 {
+        self.doc.objective_value
+    }
+    /// Least exact clearance to the obstacles in view, m.
+    #[getter]
+    fn min_clearance(&self) -> f64 {
+        self.doc.min_clearance
+    }
+    /// Work counters of the window.
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.stats)
+    }
+    /// Every start solved, in order.
+    #[getter]
+    fn starts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc.starts)
+    }
+    /// The answer as the document the service returns.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        field(py, &self.doc)
+    }
     fn __repr__(&self) -> String {
         format!(
-            "WindowResult(status={:?}, segments={}, reached_goal={}, objective={:.4})",
-            self.doc.status,
+            "WindowResult(status='{}', segments={}, reached_goal={}, objective={:.4})",
+            wire_name(&self.doc.status),
             self.doc.segments.len(),
-            self.doc.reached_goal,
+            py_bool(self.doc.reached_goal),
             self.doc.objective_value
         )
     }
 }
 
 /// A whole mission: committed ``segments``, per-window stats, metrics.
-#[pyclass(frozen, module = "uavplan._core")]
+#[pyclass(extends = PlannedPath, frozen, module = "uavplan._core")]
 pub struct MissionResult {
     doc: MissionResponseDoc,
-    chain: Chain,
 }
 
 impl MissionResult {
-    pub fn new(doc: MissionResponseDoc) -> Self {
-        let chain = Chain::new(&doc.segments);
-        MissionResult { doc, chain }
+    /// The answer as a Python object.
+    pub fn into_py(py: Python<'_>, doc: MissionResponseDoc) -> PyResult<Py<MissionResult>> {
+        let base = PlannedPath::new(&doc.segments, doc.reached_goal);
+        Py::new(
+            py,
+            PyClassInitializer::from(base).add_subclass(MissionResult { doc }),
+        )
     }
 }
 
@@ -189,10 +238,6 @@ impl MissionResult {
     #[getter]
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         field(py, &self.doc.status)
-    }
-    #[getter]
-    fn reached_goal(&self) -> bool {
-        self.doc.reached_goal
     }
     /// Why the mission ended short of the goal (``None`` when it arrived).
     #[getter]
@@ -209,11 +254,6 @@ impl MissionResult {
     fn reroutes(&self) -> usize {
         self.doc.reroutes
     }
-    /// The committed segments as documents.
-    #[getter]
-    fn segments<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        field(py, &self.doc.segments)
-    }
     /// One record per window.
     #[getter]
     fn windows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
@@ -224,40 +264,19 @@ impl MissionResult {
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         field(py, &self.doc.metrics)
     }
-    /// Control points, shape (n, 3, 2), metres.
-    #[getter]
-    fn control_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
-        self.chain.control_points(py)
-    }
-    /// Segment start times, shape (n,), seconds.
-    #[getter]
-    fn start_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.chain.start_times(py)
-    }
     /// The answer as the document the service returns.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         field(py, &self.doc)
     }
-    /// How many rows :meth:`sample` returns at ``rate_hz`` (0 without segments).
-    fn sample_count(&self, py: Python<'_>, rate_hz: f64) -> PyResult<usize> {
-        self.chain.sample_count(py, rate_hz)
-    }
-    /// The committed path's rows (t, x, y, vx, vy, heading_rad); see
-    /// :meth:`WindowResult.sample`.
-    #[pyo3(signature = (rate_hz, max_samples=None))]
-    fn sample<'py>(
-        &self,
-        py: Python<'py>,
-        rate_hz: f64,
-        max_samples: Option<usize>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        self.chain.sample(py, rate_hz, max_samples)
-    }
     fn __repr__(&self) -> String {
         let m = &self.doc.metrics;
         format!(
-            "MissionResult(status={:?}, segments={}, length={:.2} m, time={:.1} s, energy={:.1} J)",
-            self.doc.status, m.segments, m.length, m.time, m.energy
+            "MissionResult(status='{}', segments={}, length={:.2} m, time={:.1} s, energy={:.1} J)",
+            wire_name(&self.doc.status),
+            m.segments,
+            m.length,
+            m.time,
+            m.energy
         )
     }
 }
