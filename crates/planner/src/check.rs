@@ -11,9 +11,16 @@ use crate::obstacles::Obstacle;
 /// inside these, so a converged plan passes with room to spare.
 #[derive(Debug, Clone, Copy)]
 pub struct Tolerance {
+    /// Slack past ℓ_min and ℓ_max, m.
     pub length: f64,
+    /// Relative slack on the turn radius (κ·r_turn ≤ 1 + this), also on the
+    /// instantaneous speed bounds when those are checked.
     pub curvature_relative: f64,
+    /// Least clearance that passes, m: at 0 touching an obstacle passes and
+    /// entering it does not.
     pub clearance: f64,
+    /// Relative slack on each joint: the position and tangent jumps may sum
+    /// to this × (1 + |P0|), so the bound scales with the coordinates.
     pub continuity: f64,
 }
 
@@ -28,41 +35,73 @@ impl Default for Tolerance {
     }
 }
 
+/// One limit a checked chain breaks. Segment indices count from the
+/// chain's first segment, 0.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Violation {
+    /// Arc length below ℓ_min (not raised for an exempt short last segment).
     TooShort {
+        /// Index of the offending segment.
         segment: usize,
+        /// Its exact arc length, m.
         length: f64,
     },
+    /// Arc length above ℓ_max.
     TooLong {
+        /// Index of the offending segment.
         segment: usize,
+        /// Its exact arc length, m.
         length: f64,
     },
+    /// Peak curvature above 1/r_turn.
     TooTight {
+        /// Index of the offending segment.
         segment: usize,
+        /// Its tightest radius, 1/κ_max, m.
         radius: f64,
     },
+    /// Instantaneous speed below V_min somewhere on the segment; checked
+    /// only with `Limits::instantaneous_speed_limits`.
     TooSlow {
+        /// Index of the offending segment.
         segment: usize,
+        /// Its slowest speed, |B'|/Δt, m/s.
         speed: f64,
     },
+    /// Instantaneous speed above V_max at an end of the segment (|B'| is
+    /// largest there); checked only with `Limits::instantaneous_speed_limits`.
     TooFast {
+        /// Index of the offending segment.
         segment: usize,
+        /// Its fastest speed, |B'|/Δt, m/s.
         speed: f64,
     },
+    /// The segment comes closer to an obstacle than `Tolerance::clearance`
+    /// during the time it is flown.
     Collision {
+        /// Index of the offending segment.
         segment: usize,
+        /// Index into the obstacles the chain was checked against.
         obstacle: usize,
+        /// Exact least distance to the obstacle's boundary, m; negative
+        /// inside.
         clearance: f64,
     },
+    /// Segments `joint − 1` and `joint` do not meet with a common point and
+    /// tangent (C1).
     Discontinuous {
+        /// Index of the later segment of the pair.
         joint: usize,
+        /// The position jump plus the tangent jump (dB/dt per unit
+        /// parameter) at the joint, m.
         mismatch: f64,
     },
 }
 
+/// What the exact check found on a chain.
 #[derive(Debug, Clone)]
 pub struct Verdict {
+    /// Every limit broken, segment by segment; empty for a flyable chain.
     pub violations: Vec<Violation>,
     /// Least clearance to any checked obstacle, m (infinite if none).
     pub min_clearance: f64,
@@ -85,6 +124,7 @@ impl Violation {
 }
 
 impl Verdict {
+    /// No limit is broken: the chain may leave the planner.
     pub fn is_feasible(&self) -> bool {
         self.violations.is_empty()
     }

@@ -37,6 +37,8 @@ pub enum Guidance {
 }
 
 impl Guidance {
+    /// The guidance a document names (`paper`, `shortest_path`); `None` for
+    /// any other name.
     pub fn parse(name: &str) -> Option<Guidance> {
         match name {
             "paper" => Some(Guidance::Paper),
@@ -45,6 +47,7 @@ impl Guidance {
         }
     }
 
+    /// The document name, as `parse` takes it back.
     pub fn name(&self) -> &'static str {
         match self {
             Guidance::Paper => "paper",
@@ -57,9 +60,13 @@ impl Guidance {
 /// it is tangent to, and rounding must not cut that edge.
 const TOUCH: f64 = 1e-7;
 
+/// A disc the guide routes around: a remembered static obstacle grown by the
+/// safety margin, or a corridor the stuck detector gave up.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
+    /// Centre [x, y], m.
     pub center: Vec2,
+    /// m; a `GuideMap` drops circles whose radius is not positive.
     pub radius: f64,
 }
 
@@ -215,13 +222,18 @@ fn arc_free(from: f64, sweep: f64, blocks: &[(f64, f64)]) -> bool {
 /// equals it at the queried point: a convex model the SCP can use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ToGo {
+    /// The first point the guide heads for from the queried point, m: a
+    /// tangent point on a circle, or the goal itself.
     pub waypoint: Vec2,
+    /// Guide distance from `waypoint` on to the goal, m; 0 at the goal.
     pub rest: f64,
     /// The circle the waypoint lies on; `None` when it is the goal.
     pub circle: Option<usize>,
 }
 
 impl ToGo {
+    /// The model's cost-to-go from `x`, m: exact at the queried point, an
+    /// upper bound on the shortest path from any `x` that sees the waypoint.
     pub fn distance_from(&self, x: Vec2) -> f64 {
         (x - self.waypoint).norm() + self.rest
     }
@@ -301,13 +313,15 @@ fn segment_enters(a: Vec2, b: Vec2, c: &Circle) -> bool {
 }
 
 impl GuideMap {
+    /// Builds and solves the tangent graph toward `goal`, however long that
+    /// takes (`build` bounds it by a deadline).
     pub fn new(goal: Vec2, circles: Vec<Circle>) -> GuideMap {
         Self::build(goal, circles, None).expect("no deadline to miss")
     }
 
     /// As `new`, but gives up (`None`) once `deadline` passes: the build is
-    /// quadratic in the circles (about 0.4 s for 1,000 and 9 s for 5,000 on
-    /// the benchmark machine), so a request's time budget must bound it.
+    /// quadratic in the circles, so on a large map it can outlast a
+    /// request's whole time budget, which must therefore bound it.
     pub fn build(goal: Vec2, circles: Vec<Circle>, deadline: Option<Instant>) -> Option<GuideMap> {
         let mut map = Self::unsolved(goal, circles);
         if !map.goal_covered && !map.solve(deadline) {
@@ -337,10 +351,13 @@ impl GuideMap {
         map
     }
 
+    /// The goal the graph was solved toward, m.
     pub fn goal(&self) -> Vec2 {
         self.goal
     }
 
+    /// The circles routed around, those of non-positive radius dropped;
+    /// `ToGo::circle` indexes this list.
     pub fn circles(&self) -> &[Circle] {
         &self.circles
     }
@@ -660,8 +677,7 @@ impl GuideMap {
 
 /// Guides recently built, by the exact goal and circles they were built
 /// from. Fleet clients send the same map window after window, and building
-/// its tangent graph costs about as much as planning the window (1 ms for
-/// the paper's 50 circles).
+/// its tangent graph costs about as much as planning the window.
 pub struct GuideCache {
     capacity: usize,
     /// Larger maps are built but not kept: each guide holds O(n) tangent

@@ -2,6 +2,8 @@
 //! chain of quadratic Bézier segments, each window solved by sequential
 //! convex programming on Clarabel, every returned plan checked exactly.
 
+#![warn(missing_docs)]
+
 pub mod aircraft;
 pub mod api;
 pub mod bezier;

@@ -12,8 +12,11 @@ use serde::{Deserialize, Serialize};
 /// Everything that shapes a plan besides the state and the obstacles.
 #[derive(Debug, Clone, Copy)]
 pub struct PlannerConfig {
+    /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
+    /// Drag and efficiency model; only the energy objective uses it.
     pub aircraft: Aircraft,
+    /// What each window minimises.
     pub objective: Objective,
     /// m, the segments planned per window (the first is flown).
     pub segments_per_window: usize,
@@ -22,20 +25,24 @@ pub struct PlannerConfig {
     pub field_of_view: Option<f64>,
     /// Added to every obstacle radius, m.
     pub safety_margin: f64,
+    /// Whether a window solves all its regular starts or stops at the first
+    /// feasible one.
     pub start_policy: StartPolicy,
     /// Straight-line cost-to-go (the paper) or shortest path around the
     /// remembered static obstacles.
     pub guidance: Guidance,
     /// Prefer plans that end with room to hold (soft term in the SCP, then
     /// the choice among the regular starts). Off by default: it costs SCP
-    /// iterations and more starts (1.1–1.6× the window time) and 4–6% of the
-    /// objective; with shortest-path guidance it raises arrival on the trap
-    /// and dense fields (docs/benchmarks.md, study 8).
+    /// iterations, more starts and some objective, though with shortest-path
+    /// guidance it raises arrival on the trap and dense fields
+    /// (docs/benchmarks.md, study 8, measures both).
     pub room_to_hold: bool,
     /// Unscored segments each window must also find flyable beyond its m,
     /// so that it does not end where no next window can go on (recursive
     /// feasibility against the obstacles in view). 0 is the paper.
     pub viability_tail: usize,
+    /// Iteration cap, trust region, margins and stopping rules of each
+    /// window's SCP.
     pub scp: ScpSettings,
 }
 
@@ -65,8 +72,9 @@ pub enum StartPolicy {
     /// feasible kept; the fan of extra starts only when all fail.
     Paper,
     /// The same starts in the same order (warm start first), stopping at the
-    /// first feasible one. The default: about 10× less work per window, and
-    /// it arrives at least as often (docs/benchmarks.md, studies 1 and 8).
+    /// first feasible one. The default: far less work per window, and it
+    /// arrives at least as often (docs/benchmarks.md, studies 1 and 8,
+    /// measure both).
     FirstFeasible,
 }
 

@@ -211,11 +211,10 @@ const WARM_START_YIELD: f64 = 0.5;
 /// one when arriving, each second in line) before the warm start when the
 /// warm start is the further from feasible: its appended segment or a newly
 /// seen obstacle can leave it far off, and a start that fails costs several
-/// solves before the next is tried. On 1,000 Rust-seeded fields the receding
-/// rule cut solves per window by 17–28% at the same arrivals (2,990 of
-/// 3,000) and the mean optimised length by 0.7%; putting whichever regular
-/// guess breaks the limits least first arrived as often but flew 0.4–1.3%
-/// worse.
+/// solves before the next is tried. Measured on Rust-seeded fields, the
+/// receding rule cut solves per window at the same arrivals and shortened
+/// the mean optimised length; putting whichever regular guess breaks the
+/// limits least first arrived as often but flew worse paths.
 fn warm_start_yields_to(other: StartKind, problem: &WindowProblem, starts: &mut [Guess]) {
     if let [(StartKind::Previous, warm), (kind, z), ..] = starts {
         if *kind == other
@@ -286,15 +285,15 @@ fn tightest_turn(half_leg: f64, turn_radius: f64) -> f64 {
 /// 0.89 and 1.03 of the tightest symmetric turn (1.3 and 1.5 rad a segment
 /// at the default limits; the SCP loosens the second where the unequal legs
 /// of the first segment make it too tight). Those two rates rescued the most
-/// in measurement: 0.9/1.0 and 1.0/1.1 each arrived in one fewer of the 72
+/// in measurement: 0.9/1.0 and 1.0/1.1 each arrived less often on the
 /// corridor missions below. The fan's guesses turn at most 1 rad a segment
-/// at cruise length, a turn-round some 25 m wide: in half of the dead-end
+/// at cruise length, a turn-round some 25 m wide: in many of the dead-end
 /// corridors 20–36 m wide and deeper than the field of view, every window
 /// that saw the end failed from them and the aircraft flew on into it. With
-/// these, guided missions flew out of 23 of 24 corridors 20–32 m wide and
-/// 40–60 m deep (three objectives) against 13 before, and out of 35 of 36 of
-/// a second set (20–36 m wide, 50–70 m deep, turned up to ±0.3 rad from the
-/// straight line) against 18 before.
+/// these, guided missions flew out of nearly every corridor 20–32 m wide and
+/// 40–60 m deep (three objectives), and of a second set (20–36 m wide,
+/// 50–70 m deep, turned up to ±0.3 rad from the straight line), far more
+/// often than before.
 fn turn_back_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<Guess> {
     let lim = &config.limits;
     let length = lim.min_length + 0.4 * (lim.max_length - lim.min_length);

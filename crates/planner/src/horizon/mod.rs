@@ -27,6 +27,7 @@ use std::time::Instant;
 /// Where the UAV is when a window is planned.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct State {
+    /// Position [x, y], m; must lie outside every obstacle at `time`.
     pub position: Vec2,
     /// Velocity, m/s; `None` leaves the heading and speed free (mission start).
     pub velocity: Option<Vec2>,
@@ -54,16 +55,21 @@ impl State {
 /// One planned segment, flown over [start_time, start_time + duration].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
+    /// The path, m; its parameter is the fraction of `duration` flown.
     pub curve: QuadBezier,
+    /// Mission time at P0, s.
     pub start_time: f64,
+    /// Time to fly it, s (`limits.segment_time` for planned segments).
     pub duration: f64,
 }
 
 impl Segment {
+    /// Mission time at P2, s.
     pub fn end_time(&self) -> f64 {
         self.start_time + self.duration
     }
 
+    /// Exact arc length, m.
     pub fn length(&self) -> f64 {
         self.curve.arc_length()
     }
@@ -105,13 +111,19 @@ pub enum StartKind {
     Guide,
 }
 
+/// One start a window solved, feasible or not.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StartReport {
+    /// The guess it started from.
     pub kind: StartKind,
     /// Segments in the window this start solved (fewer when arriving).
     pub segments: usize,
+    /// Its final iterate passed the exact check.
     pub feasible: bool,
+    /// Exact objective of its final iterate, cost-to-go included, in the
+    /// objective's unit (m, s or J); reported for infeasible ones too.
     pub objective: f64,
+    /// This start's SCP counters alone.
     pub stats: ScpStats,
 }
 
@@ -130,9 +142,14 @@ pub struct WindowPlan {
     /// The plan reaches the goal or ends with room to hold (a clear loiter
     /// circle); false when only plans that may lead into a pocket were found.
     pub room_to_hold: bool,
+    /// Exact objective of the plan, cost-to-go from its end included, in the
+    /// objective's unit (m, s or J).
     pub objective_value: f64,
+    /// The start the plan came from.
     pub winning_start: StartKind,
+    /// Every start solved, in the order tried (arrivals and rescues too).
     pub starts: Vec<StartReport>,
+    /// SCP counters summed over every start.
     pub stats: ScpStats,
     /// Least exact clearance to the obstacles this window saw, m.
     pub min_clearance: f64,
@@ -145,15 +162,21 @@ pub struct WindowPlan {
     pub guidance: Guidance,
     /// Anything the planner did other than asked, and why.
     pub warnings: Vec<String>,
+    /// Wall-clock time of the whole window, from validation to choice, ms.
     pub wall_time_ms: f64,
 }
 
 /// Inputs of one window, borrowed.
 #[derive(Debug, Clone, Copy)]
 pub struct WindowRequest<'a> {
+    /// Where the UAV is now.
     pub state: State,
+    /// The mission's goal [x, y], m; must lie outside every static obstacle.
     pub goal: Vec2,
+    /// Every obstacle the caller knows: the plan is checked against those in
+    /// the field of view, a guide built here routes around every static one.
     pub field: &'a ObstacleField,
+    /// What shapes the plan besides the state and the obstacles.
     pub config: &'a PlannerConfig,
     /// The guide built from the remembered map; `None` with shortest-path
     /// guidance builds one from the request's static obstacles.
@@ -167,6 +190,8 @@ pub struct WindowRequest<'a> {
     /// segments (its plan without the segment just flown). Only its end
     /// points are used, so a stale or inexact guess is harmless.
     pub warm_start: Option<&'a [Segment]>,
+    /// When to stop trying starts and return the best feasible plan found
+    /// (also bounding the guide's build); `None` is no time budget.
     pub deadline: Option<Instant>,
 }
 
@@ -181,9 +206,14 @@ pub fn plan_window(req: &WindowRequest) -> Result<WindowPlan, PlanError> {
 /// mission's per-window statistics count failed windows too.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WindowFailure {
+    /// Why there is no plan: `Deadline` when the budget ran out first,
+    /// `Infeasible` when every start failed, or the input refused.
     pub error: PlanError,
+    /// SCP counters summed over every start tried.
     pub stats: ScpStats,
+    /// Starts solved before giving up.
     pub starts_tried: usize,
+    /// Obstacles within the field of view; 0 when the input was refused.
     pub obstacles_in_view: usize,
 }
 
@@ -332,7 +362,7 @@ fn recede(
     // none and the caller has a previous plan to fly on along (the warm
     // start), the window fails so that it keeps to that plan, which could
     // go on: on the benchmark, taking a plan without the tail there
-    // instead led into more dead ends (6 more failed missions of 300).
+    // instead led into more dead ends (more missions failed).
     // Without one, a plan without the tail beats none, and says so.
     let can_fly_on = req.warm_start.is_some_and(|w| !w.is_empty());
     let mut tails = vec![base.tail];

@@ -26,17 +26,25 @@ use std::time::Instant;
 /// A whole mission: where from, where to, what is in the way, how to fly.
 #[derive(Debug, Clone)]
 pub struct Mission {
+    /// Where the mission starts [x, y], m, at mission time 0; must lie
+    /// outside every obstacle.
     pub start: Vec2,
+    /// Where it must end [x, y], m; must lie outside every static obstacle
+    /// grown by the safety margin.
     pub goal: Vec2,
     /// `None` leaves the initial heading and speed to the planner.
     pub start_velocity: Option<Vec2>,
+    /// Every obstacle of the mission: each window sees those in its field of
+    /// view, a full-knowledge solve all of them.
     pub field: ObstacleField,
+    /// How every window plans.
     pub config: PlannerConfig,
     /// Windows before the mission gives up; `None` picks a bound from the
     /// straight-line distance.
     pub max_steps: Option<usize>,
 }
 
+/// How a mission ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MissionStatus {
@@ -46,11 +54,14 @@ pub enum MissionStatus {
     NoFeasiblePlan,
     /// The distance to the goal stopped shrinking for many windows.
     Stuck,
+    /// The window budget (`Mission::max_steps`, or the bound picked from the
+    /// distance) ran out before the goal.
     StepBudgetExhausted,
     /// The caller's time budget ran out.
     Deadline,
 }
 
+/// What one window of a mission did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum WindowOutcome {
@@ -59,55 +70,89 @@ pub enum WindowOutcome {
     /// No fresh plan; the previous window's next segment, still clear of
     /// everything now in view, was flown instead.
     FlewPreviousPlan,
+    /// No fresh plan and no previous one left to fly: the mission ends here.
     Failed,
 }
 
 /// Per-window record of a mission.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WindowReport {
+    /// Window number, from 0, in flight order.
     pub index: usize,
+    /// Mission time at which the window was planned, s.
     pub time: f64,
+    /// Whether it planned, flew on along the previous plan, or failed.
     pub outcome: WindowOutcome,
+    /// SCP counters summed over every attempt, failed ones included.
     pub stats: ScpStats,
+    /// Starts solved, over every attempt.
     pub starts_tried: usize,
+    /// Starts that passed the exact check in the attempt that planned; 0
+    /// when the window found no fresh plan.
     pub starts_feasible: usize,
+    /// The start whose result was kept; `None` when the window found no
+    /// fresh plan.
     pub winning_start: Option<StartKind>,
     /// The plan flown reaches the goal or ends with room to hold.
     pub room_to_hold: Option<bool>,
+    /// Obstacles within the field of view, the only ones the window's plan
+    /// was checked against.
     pub obstacles_in_view: usize,
+    /// Wall-clock time of the window, ms.
     pub wall_time_ms: f64,
+    /// Why the window found no fresh plan (the planner's error); `None`
+    /// when it planned.
     pub reason: Option<String>,
 }
 
+/// Exact measures of the path flown, against every obstacle of the mission,
+/// not only those a window saw.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MissionMetrics {
+    /// Total arc length, m.
     pub length: f64,
+    /// Flight time, s: segments × `limits.segment_time`.
     pub time: f64,
+    /// Energy by the aircraft model at each segment's local speed, J.
     pub energy: f64,
     /// Exact least clearance to every obstacle of the mission, m.
     pub min_clearance: f64,
+    /// Segments flown.
     pub segments: usize,
 }
 
+/// What a mission flew, and how it ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MissionResult {
+    /// How the mission ended.
     pub status: MissionStatus,
+    /// Why the mission did not arrive; `None` when it did.
     pub reason: Option<String>,
     /// Corridors the stuck detector gave up (shortest-path guidance only).
     pub reroutes: usize,
+    /// The path flown from the start, one segment per window that flew one
+    /// (with full knowledge, the optimised path).
     pub segments: Vec<Segment>,
+    /// Every window, in flight order; a full-knowledge mission has one
+    /// entry for the whole optimisation.
     pub windows: Vec<WindowReport>,
+    /// Exact measures of `segments`.
     pub metrics: MissionMetrics,
+    /// Wall-clock time of planning the whole mission, ms.
     pub wall_time_ms: f64,
 }
 
 impl MissionResult {
+    /// The last segment flown ends at the goal (`MissionStatus::ReachedGoal`).
     pub fn reached_goal(&self) -> bool {
         self.status == MissionStatus::ReachedGoal
     }
 }
 
 impl Mission {
+    /// The first input out of range, as `PlanError::InvalidInput`: the
+    /// settings, a non-finite point, a zero start velocity, a start inside
+    /// an obstacle or a goal inside a static one.
     pub fn validate(&self) -> Result<(), PlanError> {
         self.config.validate()?;
         require_finite_point("start", &self.start)?;

@@ -2,7 +2,7 @@
 //! propulsive efficiency's cut-off, where the energy per metre grows
 //! without bound. The quadrature nodes of the energy model are interior, so
 //! without this an end of a segment can cross the cut-off unseen
-//! (measured: 21 m/s, 5e5 J, on a last segment).
+//! (measured: a last segment's end past the cut-off, its energy exploding).
 //!
 //! The cap guards the energy model; it is no limit of the plan (the exact
 //! check knows none), so the exact violation leaves it out and only the

@@ -58,9 +58,15 @@ pub struct ScpSettings {
     pub tail_subcurves: usize,
     /// Gauss–Legendre nodes of the arc-length and energy models.
     pub quadrature_nodes: usize,
+    /// Cap on SCP iterations from one start, before any polishing step; a
+    /// rejected step counts.
     pub max_iterations: usize,
+    /// Trust radius Δ of the first iteration, m: how far each moving control
+    /// point may go per axis (∞-norm).
     pub initial_trust_radius: f64,
+    /// Largest Δ that accepted steps may grow it to, m.
     pub max_trust_radius: f64,
+    /// Δ below which the trust region has collapsed and the run ends, m.
     pub min_trust_radius: f64,
     /// Exact-penalty weight on constraint violation (objective units per
     /// metre of violation, or per unit of relative curvature excess).
@@ -68,8 +74,14 @@ pub struct ScpSettings {
     /// Obstacle pairs whose hull is farther than √2·Δ + buffer from the circle
     /// stay out of the subproblem (and are still judged exactly in the merit).
     pub screen_buffer: f64,
+    /// Added to every obstacle radius in the subproblem, m, so that a
+    /// linearised optimum still clears the exact check.
     pub radius_margin: f64,
+    /// Kept inside ℓ_min and ℓ_max (and the speed floor) by the
+    /// subproblem, m, for the same reason.
     pub length_margin: f64,
+    /// The subproblem plans to r_turn·(1 + this), so that curvature stays
+    /// within the exact check's 1/r_turn.
     pub turn_margin_relative: f64,
     /// Stop when the model predicts less decrease than this (scaled units).
     pub tolerance: f64,
@@ -84,7 +96,7 @@ pub struct ScpSettings {
     /// optimisation carries on across windows. Arriving windows and
     /// full-knowledge solves run to convergence. Zero never stops early.
     /// Limiting it to the warm start (fresh guesses to convergence) arrived
-    /// less often in measurement: 1,369 against 1,377 of 1,380 missions.
+    /// less often in measurement.
     pub early_accept_after: usize,
     /// Give a start up when its violation has not halved over this many
     /// accepted steps: it is converging to an infeasible point, and the
@@ -98,6 +110,8 @@ pub struct ScpSettings {
     /// the merit prices it) is below this, gets one polishing step inside a
     /// trust region of `polish_trust` (see `Solver::polish`). Zero never.
     pub polish_below: f64,
+    /// Largest trust radius of a polishing step, m: short, so that the
+    /// model, exact at the iterate, stays accurate over the step.
     pub polish_trust: f64,
 }
 
@@ -130,26 +144,36 @@ impl Default for ScpSettings {
 /// One convex-programming problem: a chain of `segments` from a fixed start.
 #[derive(Debug, Clone)]
 pub struct WindowProblem<'a> {
+    /// P0 of the first segment, m.
     pub start: Vec2,
     /// P1 − P0 of the first segment (= v Δt / 2); `None` leaves it free.
     pub start_tangent: Option<Vec2>,
+    /// Mission time at `start`, s: where the moving obstacles are.
     pub start_time: f64,
+    /// Planned segments, the ones the objective scores.
     pub segments: usize,
     /// Unscored segments after the planned ones that must still be flyable:
     /// a plan is only kept if it does not end where the aircraft cannot go
     /// on (a viability tail; ignored when the window arrives).
     pub tail: usize,
+    /// The mission's goal, m: the end of a terminal chain, else where the
+    /// cost-to-go leads.
     pub goal: Vec2,
     /// The chain must end exactly at the goal.
     pub terminal: bool,
     /// The last segment may be shorter than ℓ_min (arrival fallback).
     pub short_last: bool,
+    /// The obstacles the chain must clear (those in view), already grown by
+    /// the safety margin.
     pub obstacles: &'a [Obstacle],
     /// Shortest-path cost-to-go around the remembered static obstacles;
     /// `None` scores the rest of the way by the straight line, as the paper.
     pub guide: Option<&'a GuideMap>,
+    /// The flight limits every segment, tail included, must meet.
     pub limits: Limits,
+    /// The objective and what scoring it needs (aircraft, V_max, Δt).
     pub cost: CostContext,
+    /// Tuning of the SCP loop for this problem.
     pub settings: ScpSettings,
     /// Radius of the holding circle the window's end should leave room for
     /// (soft, see `ScpSettings::loiter_weight`); `None` for no preference.
@@ -159,10 +183,17 @@ pub struct WindowProblem<'a> {
 /// Counters that the window and mission reports aggregate.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ScpStats {
+    /// SCP iterations, polishing steps included.
     pub iterations: usize,
+    /// Convex subproblems handed to Clarabel.
     pub solves: usize,
+    /// Steps refused by the ratio test or lost to a failed solve; each
+    /// shrinks the trust region.
     pub rejected_steps: usize,
+    /// Clarabel calls that could not be set up or ended neither solved nor
+    /// almost solved.
     pub solver_failures: usize,
+    /// Constraint rows of the largest subproblem (a maximum, not a sum).
     pub max_rows: usize,
     /// Time inside Clarabel, ms.
     pub solver_ms: f64,
@@ -187,10 +218,16 @@ impl ScpStats {
 /// exact check), its curves, exact objective and check, and the counters.
 #[derive(Debug, Clone)]
 pub struct ScpOutcome {
+    /// The final decision vector: the chain's free points, x then y each.
     pub z: Vec<f64>,
+    /// The chain at `z`, viability tail included.
     pub curves: Vec<QuadBezier>,
+    /// Exact objective of the scored segments with the cost-to-go, in the
+    /// objective's unit (m, s or J).
     pub objective: f64,
+    /// The exact check of `curves`: only a feasible outcome may be flown.
     pub verdict: Verdict,
+    /// This run's counters.
     pub stats: ScpStats,
 }
 
@@ -472,9 +509,9 @@ impl<'p, 'a> Solver<'p, 'a> {
     /// exact check rejects by a hair. The length and obstacle models carry
     /// corrections from the previous linearisation, so the step that ends
     /// the run can overshoot a limit it is pressed against by the square of
-    /// its length (measured: ℓ_max exceeded by 1e-6 to 6e-5 m on 6% of
-    /// time-objective warm starts, each then dropped for a fresh start
-    /// costing about ten solves). Relinearised at the iterate itself, the
+    /// its length (measured: ℓ_max exceeded by a hair, far below
+    /// `polish_below`, on time-objective warm starts, each then dropped for
+    /// a fresh start costing many more solves). Relinearised at the iterate itself, the
     /// model is exact there, and a step this short brings it back inside.
     fn polish(
         &mut self,

@@ -154,7 +154,8 @@ impl Obstacles {
         let dt = p.limits.segment_time;
         // Steps inside the trust region cannot reach a screened-out pair, so
         // only a step the solver let out of it (or none at all) is checked
-        // pair by pair; this was 12% of a window's time when done always.
+        // pair by pair; done always, it was a noticeable share of a
+        // window's time.
         let moved = curves
             .iter()
             .zip(&at.curves)

@@ -153,8 +153,8 @@ fn settings() -> Option<DefaultSettings<f64>> {
         .tol_gap_rel(1e-6)
         .tol_feas(1e-7)
         // The data is already in metres and unit weights, and the KKT
-        // systems are tiny: equilibration and iterative refinement cost
-        // about 40% of each solve and changed neither the IPM iteration
+        // systems are tiny: equilibration and iterative refinement cost a
+        // large share of each solve and changed neither the IPM iteration
         // count nor any arrival in measurement.
         .equilibrate_enable(false)
         .iterative_refinement_enable(false)

@@ -130,7 +130,8 @@ impl CurvatureRestriction {
     /// their gradients differ away from the limit (by 3(rκ − 1)∇ρ/ρ̄),
     /// and with the curvature in the merit a hairpin's steps were all
     /// rejected, predicted decrease against actual increase, until the
-    /// trust region collapsed (measured: ratio −4.8 at every radius).
+    /// trust region collapsed (measured: the ratio stayed negative at every
+    /// trust radius).
     fn excess(&self, c: &QuadBezier, r: f64) -> f64 {
         let (a, b) = c.legs();
         let rho = self.u.dot(&a).min(self.u.dot(&b));
