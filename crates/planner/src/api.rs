@@ -120,7 +120,7 @@ pub struct WindowRequestDoc {
     pub objective: Objective,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
-    /// m, the segments to plan (bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is to be flown.
+    /// How many segments to plan (the paper's m; bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is to be flown.
     pub segments: usize,
     /// How far the aircraft sees, m: obstacles whose boundary stays farther
     /// than this from `state.position` throughout the window are ignored.

@@ -58,7 +58,7 @@ pub struct Scenario {
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
-    /// m, the segments planned per window (bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is flown.
+    /// How many segments each window plans (the paper's m; bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is flown.
     pub segments_per_window: usize,
     /// What each window minimises.
     pub objective: Objective,
