@@ -29,15 +29,20 @@ fn arr(p: Vec2) -> [f64; 2] {
 /// Parses a JSON document, naming the path of the offending field.
 pub fn parse<T: for<'de> Deserialize<'de>>(json: &str) -> Result<T, PlanError> {
     let de = &mut serde_json::Deserializer::from_str(json);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let field = if path == "." || path.is_empty() {
-            "body".to_string()
-        } else {
-            path
-        };
-        invalid(field, e.inner().to_string())
-    })
+    serde_path_to_error::deserialize(de).map_err(|e| at_path(&e))
+}
+
+/// A deserialisation error as an invalid input naming the offending field
+/// by its path (`limits.min_length`, `static_obstacles[3].radius`), or
+/// `body` when the document itself is wrong.
+pub fn at_path<E: std::fmt::Display>(e: &serde_path_to_error::Error<E>) -> PlanError {
+    let path = e.path().to_string();
+    let field = if path == "." || path.is_empty() {
+        "body".to_string()
+    } else {
+        path
+    };
+    invalid(field, e.inner().to_string())
 }
 
 /// Where the UAV is when the window is planned: a request's `state`.

@@ -16,6 +16,7 @@
 //! as JSON's null).
 
 use crate::errors;
+use planner::api;
 use planner::error::invalid;
 use planner::PlanError;
 use pyo3::prelude::*;
@@ -30,15 +31,7 @@ const MAX_DEPTH: usize = 16;
 pub fn document<T: for<'de> Deserialize<'de>>(value: &Bound<'_, PyAny>) -> PyResult<T> {
     let py = value.py();
     let tree = to_value(value, "", 0).map_err(|e| errors::to_py(py, e))?;
-    serde_path_to_error::deserialize(tree).map_err(|e| {
-        let path = e.path().to_string();
-        let field = if path == "." || path.is_empty() {
-            "body".to_string()
-        } else {
-            path
-        };
-        errors::to_py(py, invalid(field, e.inner().to_string()))
-    })
+    serde_path_to_error::deserialize(tree).map_err(|e| errors::to_py(py, api::at_path(&e)))
 }
 
 /// The field name of `path` for an error ("body" at the top).
