@@ -122,13 +122,8 @@ impl ConstraintKind for Length {
 #[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
+    use crate::scp::perturbed;
     use proptest::prelude::*;
-
-    fn perturbed(c: &QuadBezier, l: usize, axis: usize, h: f64) -> QuadBezier {
-        let mut d = *c;
-        d.p[l][axis] += h;
-        d
-    }
 
     proptest! {
         /// The arc-length gradient agrees with finite differences.

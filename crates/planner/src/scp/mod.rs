@@ -231,6 +231,15 @@ pub struct ScpOutcome {
     pub stats: ScpStats,
 }
 
+/// `c` with control point `l`'s coordinate `axis` moved by `h`: the
+/// finite-difference probe the kinds' gradient tests share.
+#[cfg(test)]
+pub(crate) fn perturbed(c: &QuadBezier, l: usize, axis: usize, h: f64) -> QuadBezier {
+    let mut d = *c;
+    d.p[l][axis] += h;
+    d
+}
+
 #[cfg(test)]
 impl<'a> WindowProblem<'a> {
     /// A window from the origin under `config`'s limits, cost and settings:

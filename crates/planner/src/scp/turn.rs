@@ -161,18 +161,12 @@ impl CurvatureRestriction {
     }
 }
 
-
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
+    use crate::scp::perturbed;
     use proptest::prelude::*;
-
-    fn perturbed(c: &QuadBezier, l: usize, axis: usize, h: f64) -> QuadBezier {
-        let mut d = *c;
-        d.p[l][axis] += h;
-        d
-    }
 
     proptest! {
         /// The curvature restriction is conservative and linearised
