@@ -331,7 +331,7 @@ def markdown(res: dict[str, Any]) -> str:
         "*Violations* are counted by the independent verifier on every committed path (arrived or not) "
         "and must be 0. *Short last segment* counts arriving missions whose final segment is shorter "
         "than `min_length`: the planner's documented arrival fallback when the goal is closer than "
-        "`min_length` and no full-length arrival exists (`short_last` in crates/planner/src/horizon.rs). "
+        "`min_length` and no full-length arrival exists (`short_last` in crates/planner/src/horizon/mod.rs). "
         "The verifier flags it as a length violation; it is listed here instead of under violations, and "
         "nothing else is exempted. Latency is per receding-horizon window (`wall_time_ms` of the core); "
         "flight time is the median over arriving missions."

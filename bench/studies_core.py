@@ -245,7 +245,7 @@ def split_arrival_fallback(rep: Any, doc: dict[str, Any], reached: bool) -> tupl
 
     When the goal is closer than ``min_length`` and no full-length arrival
     exists, the planner ends with one last segment shorter than ``min_length``
-    (crates/planner/src/horizon.rs, ``short_last``). The verifier flags it as
+    (crates/planner/src/horizon/mod.rs, ``short_last``). The verifier flags it as
     a length violation; it is counted separately, never hidden: only that one
     message, only on the last segment of an arriving mission, only when short
     (not long).
