@@ -14,8 +14,8 @@ pub(super) struct Rows {
 }
 
 impl Rows {
-    /// Σ coeffs·x ≤ rhs.
-    pub(super) fn leq(&mut self, coeffs: impl IntoIterator<Item = (usize, f64)>, rhs: f64) {
+    /// Appends one row of A (its nonzero coefficients) and its entry of b.
+    fn push_row(&mut self, coeffs: impl IntoIterator<Item = (usize, f64)>, rhs: f64) {
         for (j, v) in coeffs {
             if v != 0.0 {
                 self.i.push(self.n);
@@ -25,6 +25,11 @@ impl Rows {
         }
         self.b.push(rhs);
         self.n += 1;
+    }
+
+    /// Σ coeffs·x ≤ rhs.
+    pub(super) fn leq(&mut self, coeffs: impl IntoIterator<Item = (usize, f64)>, rhs: f64) {
+        self.push_row(coeffs, rhs);
         match self.cones.last_mut() {
             Some(SupportedConeT::NonnegativeConeT(k)) => *k += 1,
             _ => self.cones.push(SupportedConeT::NonnegativeConeT(1)),
@@ -35,15 +40,7 @@ impl Rows {
     pub(super) fn soc(&mut self, rows: Vec<(Vec<(usize, f64)>, f64)>) {
         let dim = rows.len();
         for (coeffs, rhs) in rows {
-            for (j, v) in coeffs {
-                if v != 0.0 {
-                    self.i.push(self.n);
-                    self.j.push(j);
-                    self.v.push(v);
-                }
-            }
-            self.b.push(rhs);
-            self.n += 1;
+            self.push_row(coeffs, rhs);
         }
         self.cones.push(SupportedConeT::SecondOrderConeT(dim));
     }
