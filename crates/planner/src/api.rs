@@ -2,11 +2,14 @@
 //! and the responses. The Python module and the HTTP service both speak
 //! these, so the shapes and the defaults live here once.
 
+use crate::backup::{closed_lap, lap_after, still_clear};
 use crate::bezier::{QuadBezier, Vec2};
+use crate::check::{check_chain, Tolerance};
 use crate::error::invalid;
 use crate::guidance::GuideCache;
 use crate::horizon::{
-    plan_window, PlannerConfig, Segment, StartKind, StartPolicy, State, WindowPlan, WindowRequest,
+    plan_window_accounted, PlannerConfig, Segment, StartKind, StartPolicy, State, WindowFailure,
+    WindowPlan, WindowRequest,
 };
 use crate::mission::{
     plan_full_knowledge, plan_mission, MissionResult, MissionStatus, WindowOutcome,
@@ -80,6 +83,12 @@ pub struct SegmentDoc {
     /// Mean speed, length over duration, m/s.
     #[serde(default)]
     pub speed: f64,
+    /// Least instantaneous speed |B'(t)|/Δt along it, m/s.
+    #[serde(default)]
+    pub min_speed: f64,
+    /// Greatest instantaneous speed along it, m/s (at one of its ends).
+    #[serde(default)]
+    pub max_speed: f64,
 }
 
 impl SegmentDoc {
@@ -104,6 +113,13 @@ impl SegmentDoc {
             end_time: s.end_time(),
             length: s.length(),
             speed: s.speed(),
+            min_speed: s.curve.derivative(s.curve.slowest_parameter()).norm() / s.duration,
+            max_speed: s
+                .curve
+                .derivative(0.0)
+                .norm()
+                .max(s.curve.derivative(1.0).norm())
+                / s.duration,
         }
     }
 }
@@ -145,8 +161,19 @@ pub struct WindowRequestDoc {
     /// Unscored segments (bounds: `bounds::VIABILITY_TAIL`) the window must also find flyable past its
     /// `segments`, returned as `tail`; 0 is the paper's method.
     pub viability_tail: usize,
-    /// The previous window's look-ahead segments (with its tail, if any).
+    /// Every plan must end in a verified backup (a way to hold inside the
+    /// space seen); false is the paper's method.
+    pub backup: bool,
+    /// How long a backup must stay clear of the known moving obstacles, s
+    /// (bounds: `bounds::HOLD_HORIZON`); at least one lap is checked.
+    pub hold_horizon: f64,
+    /// The previous answer's look-ahead segments, `segments[1:]` (with its
+    /// tail, if any): the guess the window starts from.
     pub warm_start: Option<Vec<SegmentDoc>>,
+    /// The previous answer's `backup`. When the window finds no new plan
+    /// and `warm_start` followed by this still verifies from `state`
+    /// against what is in view now, the answer is `continue` with it.
+    pub warm_start_backup: Option<Vec<SegmentDoc>>,
     /// Wall-clock budget, ms; the best feasible plan found by then is returned.
     pub time_budget_ms: Option<f64>,
 }
@@ -173,7 +200,10 @@ impl Default for WindowRequestDoc {
             guidance: c.guidance,
             room_to_hold: c.room_to_hold,
             viability_tail: c.viability_tail,
+            backup: c.backup,
+            hold_horizon: c.hold_horizon,
             warm_start: None,
+            warm_start_backup: None,
             time_budget_ms: None,
         }
     }
@@ -230,6 +260,10 @@ pub enum WindowStatus {
     /// The time budget cut the multi-start short; this is the best feasible
     /// plan found by then.
     Deadline,
+    /// No new plan was found; the previous answer's plan and backup (the
+    /// request's `warm_start` and `warm_start_backup`) still verify from
+    /// `state` against what is in view now, and are returned to fly on.
+    Continue,
 }
 
 /// The answer to one window that found a plan (`POST /plan`,
@@ -245,6 +279,17 @@ pub struct WindowResponseDoc {
     /// Flyable segments found beyond the plan (`viability_tail`), not scored;
     /// send them back after `segments[1:]` as the next warm start.
     pub tail: Vec<SegmentDoc>,
+    /// The verified way to hold: it branches off after the first
+    /// `backup_follows` segments of `segments`, and its last `backup_lap`
+    /// segments are a closed holding pattern (flying them again repeats
+    /// them). Empty when the plan reaches the goal or `backup` is off. If
+    /// no later window finds a plan, fly `segments[:backup_follows]`, then
+    /// this; send it back as `warm_start_backup`.
+    pub backup: Vec<SegmentDoc>,
+    /// Segments of `segments` the backup follows (≥ 1 when there is one).
+    pub backup_follows: usize,
+    /// Segments in the backup's closed lap.
+    pub backup_lap: usize,
     /// Segments to fly before planning again.
     pub commit: usize,
     /// The plan ends exactly at the goal.
@@ -284,6 +329,9 @@ impl WindowResponseDoc {
             },
             segments: plan.segments.iter().map(SegmentDoc::from_segment).collect(),
             tail: plan.tail.iter().map(SegmentDoc::from_segment).collect(),
+            backup: docs(plan.backup.as_ref().map_or(&[][..], |b| &b.segments)),
+            backup_follows: plan.backup.as_ref().map_or(0, |b| b.follows),
+            backup_lap: plan.backup.as_ref().map_or(0, |b| b.lap_len),
             commit: 1,
             reached_goal: plan.reaches_goal,
             short_last_segment: plan.short_last,
@@ -318,6 +366,10 @@ impl WindowResponseDoc {
     }
 }
 
+fn docs(segments: &[Segment]) -> Vec<SegmentDoc> {
+    segments.iter().map(SegmentDoc::from_segment).collect()
+}
+
 fn deadline(ms: Option<f64>) -> Result<Option<Instant>, PlanError> {
     match ms {
         None => Ok(None),
@@ -331,18 +383,9 @@ fn deadline(ms: Option<f64>) -> Result<Option<Instant>, PlanError> {
     }
 }
 
-/// Plans one window from its request document.
-pub fn run_window(
-    doc: &WindowRequestDoc,
-    guides: &GuideCache,
-) -> Result<WindowResponseDoc, PlanError> {
-    let scenario = Scenario {
-        static_obstacles: doc.static_obstacles.clone(),
-        dynamic_obstacles: doc.dynamic_obstacles.clone(),
-        ..Scenario::default()
-    };
-    let field: ObstacleField = scenario.field();
-    let config = PlannerConfig {
+/// The config a window request document names.
+fn window_config(doc: &WindowRequestDoc) -> PlannerConfig {
+    PlannerConfig {
         limits: doc.limits,
         aircraft: doc.aircraft,
         objective: doc.objective,
@@ -353,35 +396,53 @@ pub fn run_window(
         guidance: doc.guidance,
         room_to_hold: doc.room_to_hold,
         viability_tail: doc.viability_tail,
+        backup: doc.backup,
+        hold_horizon: doc.hold_horizon,
         ..PlannerConfig::default()
-    };
-    let warm: Option<Vec<Segment>> = doc.warm_start.as_ref().map(|w| {
-        w.iter()
-            .map(|s| Segment {
-                curve: QuadBezier::new(
-                    v(s.control_points[0]),
-                    v(s.control_points[1]),
-                    v(s.control_points[2]),
-                ),
-                start_time: s.start_time,
-                duration: doc.limits.segment_time,
-            })
-            .collect()
-    });
-    if let Some(w) = &warm {
-        for (i, s) in w.iter().enumerate() {
-            if s.curve
-                .p
-                .iter()
-                .any(|p| !p.x.is_finite() || !p.y.is_finite())
-            {
-                return Err(invalid(
-                    format!("warm_start[{i}].control_points"),
-                    "must be finite numbers",
-                ));
-            }
-        }
     }
+}
+
+/// A warm-start list as segments of `dt`, refusing non-finite points and
+/// naming the entry.
+fn warm_segments(
+    field: &str,
+    list: Option<&Vec<SegmentDoc>>,
+    dt: f64,
+) -> Result<Vec<Segment>, PlanError> {
+    let mut out = Vec::new();
+    for (i, s) in list.into_iter().flatten().enumerate() {
+        if s.control_points.iter().flatten().any(|x| !x.is_finite()) || !s.start_time.is_finite() {
+            return Err(invalid(
+                format!("{field}[{i}].control_points"),
+                "must be finite numbers",
+            ));
+        }
+        let [p0, p1, p2] = s.control_points.map(v);
+        out.push(Segment {
+            curve: QuadBezier::new(p0, p1, p2),
+            start_time: s.start_time,
+            duration: dt,
+        });
+    }
+    Ok(out)
+}
+
+/// Plans one window from its request document; when no new plan is found
+/// but the previous plan and backup still verify, answers `continue`.
+pub fn run_window(
+    doc: &WindowRequestDoc,
+    guides: &GuideCache,
+) -> Result<WindowResponseDoc, PlanError> {
+    let scenario = Scenario {
+        static_obstacles: doc.static_obstacles.clone(),
+        dynamic_obstacles: doc.dynamic_obstacles.clone(),
+        ..Scenario::default()
+    };
+    let field: ObstacleField = scenario.field();
+    let config = window_config(doc);
+    let dt = doc.limits.segment_time;
+    let warm = warm_segments("warm_start", doc.warm_start.as_ref(), dt)?;
+    let warm_backup = warm_segments("warm_start_backup", doc.warm_start_backup.as_ref(), dt)?;
     let req = WindowRequest {
         state: State {
             position: v(doc.state.position),
@@ -393,10 +454,92 @@ pub fn run_window(
         config: &config,
         guide: None,
         guide_cache: Some(guides),
-        warm_start: warm.as_deref(),
+        warm_start: doc.warm_start.as_ref().map(|_| &warm[..]),
         deadline: deadline(doc.time_budget_ms)?,
     };
-    plan_window(&req).map(|p| WindowResponseDoc::from_plan(&p))
+    match plan_window_accounted(&req) {
+        Ok(plan) => Ok(WindowResponseDoc::from_plan(&plan)),
+        Err(failure) => {
+            let committed = [&warm[..], &warm_backup[..]].concat();
+            continue_answer(&req, &committed, &failure).ok_or(failure.error)
+        }
+    }
+}
+
+/// The `continue` answer: the previous plan and backup, flown on from the
+/// request's state, when they still verify against what is in view; a lap
+/// is added when the backup would run out of one.
+fn continue_answer(
+    req: &WindowRequest,
+    committed: &[Segment],
+    failure: &WindowFailure,
+) -> Option<WindowResponseDoc> {
+    let config = req.config;
+    let lap = closed_lap(committed).unwrap_or(0);
+    let mut chain = committed.to_vec();
+    if lap > 0 && chain.len() < 1 + lap {
+        let more = lap_after(&chain, lap);
+        chain.extend(more);
+    }
+    let ends_at_goal = lap == 0 && chain.last().is_some_and(|s| s.curve.p[2] == req.goal);
+    // Only a chain that ends at the goal or in a closed lap is a commitment.
+    if !(ends_at_goal || lap > 0) || !still_clear(&chain, &req.state, req.field, config, false) {
+        return None;
+    }
+    let plan_len = req.warm_start.map_or(0, |w| w.len()).clamp(1, chain.len());
+    let (plan, backup) = chain.split_at(plan_len);
+    let curves: Vec<QuadBezier> = plan.iter().map(|s| s.curve).collect();
+    let end = curves.last()?.p[2];
+    let view = req.field.in_view(
+        req.state.position,
+        req.state.time,
+        chain.last()?.end_time() - req.state.time,
+        config.field_of_view(),
+        config.safety_margin,
+    );
+    let all: Vec<QuadBezier> = chain.iter().map(|s| s.curve).collect();
+    let min_clearance = check_chain(
+        &all,
+        req.state.time,
+        &config.limits,
+        &view.obstacles,
+        false,
+        &Tolerance::default(),
+    )
+    .min_clearance;
+    Some(WindowResponseDoc {
+        status: WindowStatus::Continue,
+        segments: docs(plan),
+        tail: Vec::new(),
+        backup: docs(backup),
+        backup_follows: if backup.is_empty() { 0 } else { plan.len() },
+        backup_lap: lap,
+        commit: 1,
+        reached_goal: ends_at_goal && backup.is_empty(),
+        short_last_segment: false,
+        room_to_hold: true,
+        objective_value: config
+            .cost()
+            .evaluate_with_to_go(&curves, (req.goal - end).norm()),
+        min_clearance,
+        stats: WindowStatsDoc {
+            scp_iterations: failure.stats.iterations,
+            solves: failure.stats.solves,
+            rejected_steps: failure.stats.rejected_steps,
+            starts_tried: failure.starts_tried,
+            starts_feasible: 0,
+            winning_start: None,
+            obstacles_in_view: failure.obstacles_in_view,
+            solve_time_ms: 0.0,
+            solver_time_ms: failure.stats.solver_ms,
+        },
+        starts: Vec::new(),
+        guidance: config.guidance,
+        warnings: vec![format!(
+            "no new plan ({}); the previous plan and backup still verify and are returned to fly on",
+            failure.error
+        )],
+    })
 }
 
 /// One window of a mission, as its answer's `windows` lists them; a
@@ -478,6 +621,12 @@ pub struct MissionResponseDoc {
     /// The path flown from the start, one segment per window that flew one
     /// (with full knowledge, the optimised path).
     pub segments: Vec<SegmentDoc>,
+    /// What the aircraft is left committed to after `segments`: the rest of
+    /// its last plan and its backup, ending in `backup_lap` segments of a
+    /// closed holding pattern that repeats; empty when it arrived.
+    pub backup: Vec<SegmentDoc>,
+    /// Segments in the closed lap that ends `backup`.
+    pub backup_lap: usize,
     /// Every window, in flight order.
     pub windows: Vec<MissionWindowDoc>,
     /// Exact measures of `segments`.
@@ -495,7 +644,9 @@ impl MissionResponseDoc {
             mode,
             objective,
             reroutes: r.reroutes,
-            segments: r.segments.iter().map(SegmentDoc::from_segment).collect(),
+            segments: docs(&r.segments),
+            backup: docs(&r.backup),
+            backup_lap: closed_lap(&r.backup).unwrap_or(0),
             windows: r
                 .windows
                 .iter()
@@ -571,6 +722,10 @@ pub struct DefaultsDoc {
     pub viability_tail: usize,
     /// The longest `viability_tail` accepted, segments.
     pub max_viability_tail: usize,
+    /// What `backup` is when omitted.
+    pub backup: bool,
+    /// What `hold_horizon` is when omitted, s.
+    pub hold_horizon: f64,
     /// V_opt, the airspeed minimising D/η for the default aircraft, m/s.
     pub optimal_speed: f64,
     /// (D/η)_opt at `optimal_speed`, J/m: what the energy objective charges
@@ -602,6 +757,8 @@ pub fn defaults() -> DefaultsDoc {
         room_to_hold: c.room_to_hold,
         viability_tail: c.viability_tail,
         max_viability_tail: crate::horizon::MAX_VIABILITY_TAIL,
+        backup: c.backup,
+        hold_horizon: c.hold_horizon,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
         bounds: crate::bounds::ALL.to_vec(),

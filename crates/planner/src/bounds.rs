@@ -109,9 +109,12 @@ pub const VIABILITY_TAIL: Bound = Bound::count("viability_tail", 0, 3);
 pub const FIELD_OF_VIEW: Bound = Bound::positive("field_of_view");
 /// Added to every obstacle radius, m.
 pub const SAFETY_MARGIN: Bound = Bound::non_negative("safety_margin");
+/// How long a backup must stay clear of the known moving obstacles, s;
+/// bounded because every lap in it is checked.
+pub const HOLD_HORIZON: Bound = Bound::positive("hold_horizon").with_max(120.0);
 
 /// Every bound, as `defaults()` reports them.
-pub const ALL: [Bound; 13] = [
+pub const ALL: [Bound; 14] = [
     SEGMENT_TIME,
     MIN_LENGTH,
     MAX_LENGTH,
@@ -125,6 +128,7 @@ pub const ALL: [Bound; 13] = [
     VIABILITY_TAIL,
     FIELD_OF_VIEW,
     SAFETY_MARGIN,
+    HOLD_HORIZON,
 ];
 
 #[cfg(test)]

@@ -6,6 +6,7 @@
 
 pub mod aircraft;
 pub mod api;
+pub mod backup;
 pub mod bezier;
 pub mod bounds;
 pub mod check;

@@ -27,7 +27,7 @@ impl Default for Limits {
             min_length: 10.0,
             max_length: 15.0,
             min_turn_radius: 5.0,
-            instantaneous_speed_limits: false,
+            instantaneous_speed_limits: true,
         }
     }
 }

@@ -80,6 +80,12 @@ pub struct Scenario {
     /// Unscored segments (bounds: `bounds::VIABILITY_TAIL`) each window must also find flyable past
     /// its m against the obstacles in view; 0 is the paper's method.
     pub viability_tail: usize,
+    /// Every plan must end in a verified backup (a way to hold inside the
+    /// space seen); false is the paper's method.
+    pub backup: bool,
+    /// How long a backup must stay clear of the known moving obstacles, s
+    /// (bounds: `bounds::HOLD_HORIZON`).
+    pub hold_horizon: f64,
     /// Windows before the mission gives up (`step_budget_exhausted`); `None`
     /// picks a bound from the straight-line distance.
     pub max_steps: Option<usize>,
@@ -105,6 +111,8 @@ impl Default for Scenario {
             guidance: config.guidance,
             room_to_hold: config.room_to_hold,
             viability_tail: config.viability_tail,
+            backup: config.backup,
+            hold_horizon: config.hold_horizon,
             max_steps: None,
         }
     }
@@ -180,6 +188,8 @@ impl Scenario {
             guidance: self.guidance,
             room_to_hold: self.room_to_hold,
             viability_tail: self.viability_tail,
+            backup: self.backup,
+            hold_horizon: self.hold_horizon,
             ..PlannerConfig::default()
         }
     }

@@ -397,7 +397,7 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         max_steps: None,
     };
     let result = plan_mission(&mission, None).expect("a valid mission");
-    assert_eq!(result.status, MissionStatus::NoFeasiblePlan);
+    assert_eq!(result.status, MissionStatus::NoSafePlan);
     let window = &result.windows[0];
     assert!(result.segments.is_empty());
     assert!(window.stats.solves > 0 && window.stats.iterations > 0);

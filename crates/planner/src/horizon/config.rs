@@ -41,6 +41,14 @@ pub struct PlannerConfig {
     /// so that it does not end where no next window can go on (recursive
     /// feasibility against the obstacles in view). 0 is the paper.
     pub viability_tail: usize,
+    /// Every receding plan must end in a verified backup (`crate::backup`):
+    /// a way to hold inside sensed space, clear of everything known. Off is
+    /// the paper's method, whose windows may end where no next one can go on.
+    pub backup: bool,
+    /// How long past a plan's end its backup must stay clear of every known
+    /// moving obstacle, s; at least one lap of the holding pattern is always
+    /// checked. Static obstacles are cleared for every lap, forever.
+    pub hold_horizon: f64,
     /// Iteration cap, trust region, margins and stopping rules of each
     /// window's SCP.
     pub scp: ScpSettings,
@@ -58,7 +66,9 @@ impl Default for PlannerConfig {
             start_policy: StartPolicy::FirstFeasible,
             guidance: Guidance::ShortestPath,
             room_to_hold: false,
-            viability_tail: 1,
+            viability_tail: 0,
+            backup: true,
+            hold_horizon: 10.0,
             scp: ScpSettings::default(),
         }
     }
@@ -85,10 +95,21 @@ pub const MAX_SEGMENTS_PER_WINDOW: usize = 8;
 pub const MAX_VIABILITY_TAIL: usize = 3;
 
 impl PlannerConfig {
-    /// How far the UAV sees, m: `field_of_view`, or the paper's m·ℓ_max.
+    /// How far the UAV sees, m: `field_of_view`, or by default the
+    /// paper's m·ℓ_max, the farthest a window's plan can reach, and with
+    /// backups also the diameter of the smallest holding pattern beyond
+    /// it: a backup must lie in sensed space, and a plan that may end at
+    /// the edge of what was seen would leave it no room to turn.
     pub fn field_of_view(&self) -> f64 {
-        self.field_of_view
-            .unwrap_or(self.segments_per_window as f64 * self.limits.max_length)
+        self.field_of_view.unwrap_or_else(|| {
+            let reach = self.segments_per_window as f64 * self.limits.max_length;
+            let room = self
+                .backup
+                .then(|| crate::backup::Patterns::new(&self.limits).smallest())
+                .flatten()
+                .map_or(0.0, |(_, extent)| 2.0 * extent);
+            reach + room
+        })
     }
 
     /// The first setting out of its range, as `PlanError::InvalidInput`.
@@ -117,6 +138,17 @@ impl PlannerConfig {
             crate::error::require_positive("field_of_view", f)?;
         }
         require_finite("safety_margin", self.safety_margin)?;
+        crate::bounds::HOLD_HORIZON.check(self.hold_horizon)?;
+        if self.backup
+            && crate::backup::Patterns::new(&self.limits)
+                .smallest()
+                .is_none()
+        {
+            return Err(invalid(
+                "limits",
+                "admit no closed holding pattern (segment lengths, turn radius and speeds leave no flyable loop), so no plan can carry a backup; set backup to false to plan without one",
+            ));
+        }
         if self.safety_margin < 0.0 {
             return Err(invalid("safety_margin", "must be ≥ 0"));
         }

@@ -355,9 +355,15 @@ mod tests {
         // At 15 m/s, 31 m from the goal, the time objective's cruise (near
         // ℓ_max) would lay 44 m of guess toward a goal 31 m away; the
         // arriving window's guesses split the distance instead, so the
-        // straight one already meets every limit.
+        // straight one already meets every limit (the paper's mean-speed
+        // limits: slowing from 15 m/s within one segment breaks the
+        // instantaneous floor, which the SCP, not the guess, restores).
         let config = PlannerConfig {
             objective: Objective::Time,
+            limits: crate::Limits {
+                instantaneous_speed_limits: false,
+                ..crate::Limits::default()
+            },
             ..PlannerConfig::default()
         };
         let problem = WindowProblem::for_test(

@@ -12,14 +12,15 @@ mod see;
 pub use config::{PlannerConfig, StartPolicy, MAX_SEGMENTS_PER_WINDOW, MAX_VIABILITY_TAIL};
 pub use see::guide_for;
 
+use crate::backup::{Backup, BackupCheck, Patterns};
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
 use crate::guidance::{Guidance, GuideCache, GuideMap};
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
-use crate::scp::{ScpSettings, ScpStats, WindowProblem};
+use crate::scp::{BackupSteer, ScpSettings, ScpStats, WindowProblem};
 use crate::PlanError;
-use search::Search;
+use search::{BackupSpec, Search};
 use see::{see, Sight};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -135,6 +136,9 @@ pub struct WindowPlan {
     /// The viability tail found beyond them (see
     /// `PlannerConfig::viability_tail`); empty when the plan arrives.
     pub tail: Vec<Segment>,
+    /// The verified way to hold after the plan (and its tail): `None` when
+    /// the plan arrives, or when backups are off.
+    pub backup: Option<Backup>,
     /// The plan ends exactly at the goal.
     pub reaches_goal: bool,
     /// The last segment is shorter than ℓ_min (the arrival fallback).
@@ -235,7 +239,8 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
     let mut sight = see(req);
     let mut warnings: Vec<String> = sight.warning.take().into_iter().collect();
     let base = base_problem(req, &sight);
-    let mut search = Search::new(req.deadline, req.config.limits.loiter_radius());
+    let backup = backup_spec(req.config, &sight);
+    let mut search = Search::new(req.deadline, req.config.limits.loiter_radius(), backup);
     arrive(req, &base, &mut search);
     recede(req, &base, &mut search, &mut warnings);
     choose(req, &sight, search, warnings, began)
@@ -268,6 +273,16 @@ fn validate(req: &WindowRequest) -> Result<(), PlanError> {
 fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> {
     let config = req.config;
     let limits = config.limits;
+    // With backups the holding circle is the backup's own pattern, kept
+    // inside the sensed disk and steered toward harder.
+    let steer = config.backup.then(|| BackupSteer {
+        patterns: Patterns::new(&limits),
+        sensed: sight.sensed,
+    });
+    let mut settings = config.scp;
+    if steer.is_some() {
+        settings.loiter_weight = settings.backup_weight;
+    }
     WindowProblem {
         start: req.state.position,
         start_tangent: req.state.velocity.map(|v| v * (0.5 * limits.segment_time)),
@@ -281,9 +296,26 @@ fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> 
         guide: sight.guide(),
         limits,
         cost: config.cost(),
-        settings: config.scp,
+        settings,
         loiter_radius: config.room_to_hold.then(|| limits.loiter_radius()),
+        backup: steer,
     }
+}
+
+/// How this window checks backups: against what it sees, for the
+/// configured horizon; `None` when backups are off.
+fn backup_spec<'s>(config: &PlannerConfig, sight: &'s Sight) -> Option<BackupSpec<'s>> {
+    if !config.backup {
+        return None;
+    }
+    Some(BackupSpec {
+        check: BackupCheck {
+            obstacles: &sight.backup_view.obstacles,
+            sensed: sight.sensed,
+            horizon: config.hold_horizon,
+        },
+        patterns: Patterns::new(&config.limits),
+    })
 }
 
 /// Arrival: when the goal is within reach, plan k ≤ m segments that end
@@ -332,6 +364,7 @@ fn arrive_in(
             terminal: true,
             short_last,
             loiter_radius: None,
+            backup: None,
             ..base.clone()
         };
         // Arrival windows are cheap to get right: stop at the first
@@ -437,6 +470,7 @@ fn choose(
     Ok(WindowPlan {
         segments,
         tail,
+        backup: best.backup,
         reaches_goal: best.terminal,
         short_last: best.short_last,
         room_to_hold: best.holds,

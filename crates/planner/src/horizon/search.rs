@@ -3,6 +3,7 @@
 //! ranked first when asked.
 
 use super::{StartKind, StartReport};
+use crate::backup::{find_backup, Backup, BackupCheck, Patterns};
 use crate::bezier::{QuadBezier, Vec2};
 use crate::scp::{ScpStats, Solver, WindowProblem};
 use std::time::Instant;
@@ -49,11 +50,23 @@ pub(super) struct Best {
     pub terminal: bool,
     pub short_last: bool,
     pub min_clearance: f64,
+    /// The verified backup after the chain; `None` for an arrival or when
+    /// backups are off.
+    pub backup: Option<Backup>,
+}
+
+/// How a window finds and verifies the backup of each plan.
+pub(super) struct BackupSpec<'a> {
+    pub check: BackupCheck<'a>,
+    /// The holding patterns the limits admit.
+    pub patterns: Patterns,
 }
 
 /// What a window's search has found so far, over every start it solved.
-pub(super) struct Search {
+pub(super) struct Search<'a> {
     deadline: Option<Instant>,
+    /// `None` when plans need no backup.
+    backup: Option<BackupSpec<'a>>,
     /// Radius of the holding circle that `room_to_hold` checks.
     loiter: f64,
     pub best: Option<Best>,
@@ -62,11 +75,13 @@ pub(super) struct Search {
     pub deadline_reached: bool,
 }
 
-impl Search {
-    /// Nothing found yet; every solve stops at `deadline`.
-    pub fn new(deadline: Option<Instant>, loiter: f64) -> Self {
+impl<'a> Search<'a> {
+    /// Nothing found yet; every solve stops at `deadline`; every receding
+    /// plan needs a backup when `backup` says how to check one.
+    pub fn new(deadline: Option<Instant>, loiter: f64, backup: Option<BackupSpec<'a>>) -> Self {
         Search {
             deadline,
+            backup,
             loiter,
             best: None,
             reports: Vec::new(),
@@ -96,7 +111,14 @@ impl Search {
             }
             let outcome = Solver::new(problem).receding().run(z0, self.deadline);
             self.stats.absorb(&outcome.stats);
-            let feasible = outcome.verdict.is_feasible();
+            let backup = outcome
+                .verdict
+                .is_feasible()
+                .then(|| self.backup_after(problem, &outcome.curves))
+                .flatten();
+            // A receding plan without a verified backup is not one to fly.
+            let feasible = outcome.verdict.is_feasible()
+                && (problem.terminal || self.backup.is_none() || backup.is_some());
             let holds = feasible
                 && (problem.terminal
                     || ends_with_room_to_hold(
@@ -129,11 +151,28 @@ impl Search {
                     terminal: problem.terminal,
                     short_last: problem.short_last,
                     min_clearance: outcome.verdict.min_clearance,
+                    backup,
                 });
                 if stop_at_first && safe {
                     return;
                 }
             }
         }
+    }
+
+    /// The verified backup of a receding chain that passed the exact check,
+    /// branching off as late as one verifies: after its last segment, else
+    /// after an earlier one. Only the first segment is flown before the
+    /// next window, so a backup after any of them keeps the aircraft safe;
+    /// a later branch leaves more of the plan to fall back on. `None` for
+    /// arrivals, without backups, or when none verifies.
+    fn backup_after(&self, problem: &WindowProblem, curves: &[QuadBezier]) -> Option<Backup> {
+        let spec = self.backup.as_ref().filter(|_| !problem.terminal)?;
+        let dt = problem.limits.segment_time;
+        (1..=curves.len()).rev().find_map(|k| {
+            let end_time = problem.start_time + k as f64 * dt;
+            find_backup(&curves[k - 1], end_time, &spec.patterns, &spec.check)
+                .map(|b| Backup { follows: k, ..b })
+        })
     }
 }

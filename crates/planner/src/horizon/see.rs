@@ -3,6 +3,7 @@
 //! from the request's static obstacles, kept in the caller's cache, if any).
 
 use super::WindowRequest;
+use crate::backup::Sensed;
 use crate::bezier::Vec2;
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::obstacles::ObstacleField;
@@ -13,6 +14,12 @@ use std::time::Instant;
 pub(super) struct Sight<'a> {
     /// The obstacles in view, grown by the safety margin.
     pub view: ObstacleField,
+    /// What a backup must be checked against: the static obstacles in view
+    /// and every moving one that comes into view before the backup's
+    /// horizon ends, grown by the safety margin; empty without backups.
+    pub backup_view: ObstacleField,
+    /// The disk inside which every obstacle is known.
+    pub sensed: Sensed,
     /// The caller's guide (the remembered map).
     given: Option<&'a GuideMap>,
     /// The guide built for this window when the caller gave none.
@@ -29,6 +36,11 @@ impl Sight<'_> {
     }
 }
 
+/// Seconds past the horizon within which a backup's transition and its
+/// first lap end, for the moving obstacles it is checked against: generous,
+/// since a mover seen early costs only a check.
+const BACKUP_TRANSITION_ALLOWANCE: f64 = 40.0;
+
 /// Looks from the request's state: the obstacles that come within the field
 /// of view over the window and its tail, and the guide.
 pub(super) fn see<'a>(req: &WindowRequest<'a>) -> Sight<'a> {
@@ -40,8 +52,28 @@ pub(super) fn see<'a>(req: &WindowRequest<'a>) -> Sight<'a> {
         config.field_of_view(),
         config.safety_margin,
     );
+    let range = config.field_of_view();
+    let backup_view = if config.backup {
+        let horizon = config.segments_per_window as f64 * config.limits.segment_time
+            + config.hold_horizon
+            + BACKUP_TRANSITION_ALLOWANCE;
+        req.field.in_view(
+            req.state.position,
+            req.state.time,
+            horizon,
+            range,
+            config.safety_margin,
+        )
+    } else {
+        ObstacleField::default()
+    };
     let mut sight = Sight {
         view,
+        backup_view,
+        sensed: Sensed {
+            centre: req.state.position,
+            radius: range,
+        },
         given: None,
         built: None,
         warning: None,

@@ -115,6 +115,7 @@ fn whole_problem<'a>(
         terminal: true,
         guide: None,
         loiter_radius: None,
+        backup: None,
         short_last,
         obstacles: inflated,
         limits: config.limits,
@@ -153,6 +154,7 @@ fn whole_mission(
     MissionResult {
         status: MissionStatus::ReachedGoal,
         reason: None,
+        backup: Vec::new(),
         reroutes: 0,
         metrics: mission.metrics(&segments),
         windows: vec![WindowReport {

@@ -50,12 +50,17 @@ pub struct Mission {
 pub enum MissionStatus {
     /// The last committed segment ends exactly at the goal.
     ReachedGoal,
-    /// A window found no safe plan and no earlier plan was left to fly.
-    NoFeasiblePlan,
-    /// The distance to the goal stopped shrinking for many windows.
-    Stuck,
+    /// The aircraft is left on its verified backup: no way to the goal is
+    /// known (the distance to go stopped shrinking for many windows, for
+    /// example at a goal enclosed by obstacles), or the window budget ran
+    /// out while it held. `MissionResult::backup` is what it flies.
+    Holding,
+    /// A window found no plan and the commitment left no safe segment: only
+    /// a moving obstacle seen after it was verified, or the first window,
+    /// can bring this about.
+    NoSafePlan,
     /// The window budget (`Mission::max_steps`, or the bound picked from the
-    /// distance) ran out before the goal.
+    /// distance) ran out before the goal, while not holding.
     StepBudgetExhausted,
     /// The caller's time budget ran out.
     Deadline,
@@ -67,9 +72,12 @@ pub enum MissionStatus {
 pub enum WindowOutcome {
     /// A fresh plan was found and its first segment flown.
     Planned,
-    /// No fresh plan; the previous window's next segment, still clear of
-    /// everything now in view, was flown instead.
+    /// No fresh plan; the commitment's next segment (the rest of an earlier
+    /// plan, or its backup's transition), still clear of everything now in
+    /// view, was flown instead.
     FlewPreviousPlan,
+    /// No fresh plan; a segment of the backup's holding pattern was flown.
+    Held,
     /// No fresh plan and no previous one left to fly: the mission ends here.
     Failed,
 }
@@ -128,6 +136,10 @@ pub struct MissionResult {
     pub status: MissionStatus,
     /// Why the mission did not arrive; `None` when it did.
     pub reason: Option<String>,
+    /// What the aircraft is committed to fly after the last flown segment:
+    /// the rest of its plan and its backup, ending in laps of the holding
+    /// pattern (which repeat); empty when it arrived or never planned.
+    pub backup: Vec<Segment>,
     /// Corridors the stuck detector gave up (shortest-path guidance only).
     pub reroutes: usize,
     /// The path flown from the start, one segment per window that flew one
@@ -241,9 +253,18 @@ pub fn plan_mission(
             return Ok(run.finish(ending, began));
         }
     }
-    let ending = Ending {
-        status: MissionStatus::StepBudgetExhausted,
-        reason: Some(format!("the goal was not reached within {budget} windows")),
+    let ending = if run.holding() {
+        Ending {
+            status: MissionStatus::Holding,
+            reason: Some(format!(
+                "the window budget of {budget} ran out while holding"
+            )),
+        }
+    } else {
+        Ending {
+            status: MissionStatus::StepBudgetExhausted,
+            reason: Some(format!("the goal was not reached within {budget} windows")),
+        }
     };
     Ok(run.finish(ending, began))
 }

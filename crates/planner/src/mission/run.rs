@@ -6,7 +6,7 @@
 use super::memory::MapMemory;
 use super::stuck::{StuckDetector, StuckSettings};
 use super::{Mission, MissionResult, MissionStatus, WindowOutcome, WindowReport};
-use crate::check::{check_chain, Tolerance};
+use crate::backup::{lap_after, still_clear};
 use crate::horizon::{
     plan_window_accounted, Segment, State, WindowFailure, WindowPlan, WindowRequest,
 };
@@ -68,12 +68,82 @@ pub(super) struct Ending {
     pub reason: Option<String>,
 }
 
+/// What the aircraft is committed to: the segment flown last, then the
+/// rest of its plan, its backup's transition and laps. The last `lap_len`
+/// segments form the closed holding pattern, repeated as it is flown; a
+/// plan that arrives has none.
+#[derive(Debug, Clone)]
+pub(super) struct Committed {
+    pub chain: Vec<Segment>,
+    /// Segments in one lap; 0 when the chain ends at the goal.
+    lap_len: usize,
+    /// Index into `chain` of the first lap segment.
+    lap_from: usize,
+    /// Index into `chain` of the backup's first segment: before it, the
+    /// plan, which is what the next window starts from.
+    backup_from: usize,
+    /// The chain's last segment may be short (an arrival's fallback).
+    short_last: bool,
+}
+
+impl Committed {
+    /// A window's plan, its first segment about to be flown.
+    fn from_plan(plan: &WindowPlan) -> Self {
+        let mut chain = [plan.segments.clone(), plan.tail.clone()].concat();
+        if let Some(b) = &plan.backup {
+            chain.truncate(b.follows);
+        }
+        let backup_from = chain.len();
+        let (lap_from, lap_len) = match &plan.backup {
+            Some(b) => (backup_from + b.lap_start, b.lap_len),
+            None => (backup_from, 0),
+        };
+        if let Some(b) = &plan.backup {
+            chain.extend_from_slice(&b.segments);
+        }
+        Committed {
+            chain,
+            lap_len,
+            lap_from,
+            backup_from,
+            short_last: plan.short_last,
+        }
+    }
+
+    /// The rest of the plan after the segment flown last: a warm start for
+    /// the next window, which would only curl up along the backup.
+    fn plan_rest(&self) -> &[Segment] {
+        &self.chain[1..self.backup_from.max(1)]
+    }
+
+    /// The commitment one segment later: `None` when nothing is left to fly.
+    fn advanced(&self) -> Option<Committed> {
+        let mut next = Committed {
+            chain: self.chain[1..].to_vec(),
+            lap_from: self.lap_from.saturating_sub(1),
+            backup_from: self.backup_from.saturating_sub(1),
+            ..*self
+        };
+        // The pattern repeats: keep at least one whole lap ahead.
+        if self.lap_len > 0 && next.chain.len() < 1 + self.lap_len {
+            let lap = lap_after(&next.chain, self.lap_len);
+            next.chain.extend(lap);
+        }
+        (!next.chain.is_empty()).then_some(next)
+    }
+
+    /// The segment about to be flown is part of the holding pattern.
+    fn holding(&self) -> bool {
+        self.lap_len > 0 && self.lap_from == 0
+    }
+}
+
 /// What one window's planning came to.
 struct Attempt {
     planned: Result<WindowPlan, PlanError>,
-    /// The rest of the previous plan, when the window failed and it is
-    /// still clear to fly.
-    fallback: Option<Vec<Segment>>,
+    /// The rest of the previous commitment, when the window failed and it
+    /// is still clear of everything in view.
+    fallback: Option<Committed>,
     /// The work of the failed attempts.
     spent: Effort,
 }
@@ -93,8 +163,9 @@ pub(super) struct MissionRun<'m> {
     state: State,
     flown: Vec<Segment>,
     windows: Vec<WindowReport>,
-    /// The plan being flown, its first segment the one flown last.
-    previous: Option<Vec<Segment>>,
+    /// What the aircraft is committed to, its first segment the one flown
+    /// last.
+    previous: Option<Committed>,
 }
 
 impl<'m> MissionRun<'m> {
@@ -145,8 +216,9 @@ impl<'m> MissionRun<'m> {
         let stuck = self
             .stuck
             .after_segment(&mut self.memory, self.state.position);
+        // Given up, the aircraft keeps to its commitment: it holds.
         Ok(stuck.map(|reason| Ending {
-            status: MissionStatus::Stuck,
+            status: MissionStatus::Holding,
             reason: Some(reason),
         }))
     }
@@ -163,7 +235,11 @@ impl<'m> MissionRun<'m> {
             config: &mission.config,
             guide: self.memory.guide.as_ref(),
             guide_cache: None,
-            warm_start: self.previous.as_ref().map(|p| &p[1..]),
+            warm_start: self
+                .previous
+                .as_ref()
+                .map(|p| p.plan_rest())
+                .filter(|rest| !rest.is_empty()),
             deadline: self.deadline,
         };
         let mut planned = plan_window_accounted(&req);
@@ -191,32 +267,21 @@ impl<'m> MissionRun<'m> {
         }
     }
 
-    /// Fly on along the last safe plan while it lasts and stays clear of
-    /// everything in view now (only looked at when the window fails).
-    fn fly_on(&self) -> Option<Vec<Segment>> {
+    /// The rest of the commitment, one segment on, if all of it is still
+    /// clear of everything in view now: in a static world it always is, as
+    /// its backup was verified inside sensed space, but a moving obstacle
+    /// seen since may cross it. Only looked at when the window fails.
+    fn fly_on(&self) -> Option<Committed> {
+        let rest = self.previous.as_ref()?.advanced()?;
         let config = &self.mission.config;
-        let state = &self.state;
-        self.previous
-            .as_ref()
-            .filter(|p| p.len() >= 2)
-            .and_then(|p| {
-                let view = self.mission.field.in_view(
-                    state.position,
-                    state.time,
-                    config.limits.segment_time,
-                    config.field_of_view(),
-                    config.safety_margin,
-                );
-                let verdict = check_chain(
-                    &[p[1].curve],
-                    state.time,
-                    &config.limits,
-                    &view.obstacles,
-                    false,
-                    &Tolerance::default(),
-                );
-                verdict.is_feasible().then(|| p[1..].to_vec())
-            })
+        still_clear(
+            &rest.chain,
+            &self.state,
+            &self.mission.field,
+            config,
+            rest.short_last,
+        )
+        .then_some(rest)
     }
 
     /// Records the window and takes the segment to fly from its plan, or
@@ -241,7 +306,7 @@ impl<'m> MissionRun<'m> {
                     None,
                     plan.wall_time_ms,
                 ));
-                self.previous = Some([plan.segments, plan.tail].concat());
+                self.previous = Some(Committed::from_plan(&plan));
                 Ok(Next::Fly { segment, arrived })
             }
             Err(PlanError::InvalidInput { field, reason }) if index == 0 => {
@@ -253,12 +318,12 @@ impl<'m> MissionRun<'m> {
         }
     }
 
-    /// A window that found no plan: fly on along the previous one, or end.
+    /// A window that found no plan: fly on along the commitment, or end.
     fn without_plan(
         &mut self,
         index: usize,
         err: PlanError,
-        fallback: Option<Vec<Segment>>,
+        fallback: Option<Committed>,
         spent: &Effort,
         t_window: Instant,
     ) -> Next {
@@ -277,26 +342,38 @@ impl<'m> MissionRun<'m> {
             let status = if matches!(err, PlanError::Deadline { .. }) {
                 MissionStatus::Deadline
             } else {
-                MissionStatus::NoFeasiblePlan
+                MissionStatus::NoSafePlan
             };
             return Next::End(Ending {
                 status,
                 reason: Some(format!("window {index} at t = {time:.1} s: {err}")),
             });
         };
+        let outcome = if rest.holding() {
+            WindowOutcome::Held
+        } else {
+            WindowOutcome::FlewPreviousPlan
+        };
         self.windows.push(report(
             index,
             time,
-            WindowOutcome::FlewPreviousPlan,
+            outcome,
             None,
             spent,
             Some(err.to_string()),
             wall,
         ));
-        let segment = rest[0];
-        let arrived = rest.len() == 1 && (segment.curve.p[2] - self.mission.goal).norm() < 1e-9;
+        let segment = rest.chain[0];
+        let arrived = rest.chain.len() == 1
+            && rest.lap_len == 0
+            && (segment.curve.p[2] - self.mission.goal).norm() < 1e-9;
         self.previous = Some(rest);
         Next::Fly { segment, arrived }
+    }
+
+    /// The aircraft is flying its holding pattern.
+    pub fn holding(&self) -> bool {
+        self.previous.as_ref().is_some_and(|p| p.holding())
     }
 
     /// Flies `segment`: the aircraft is at its end, at its end velocity.
@@ -312,8 +389,14 @@ impl<'m> MissionRun<'m> {
     /// The mission's result, ended as `ending`, timed from `began`.
     pub fn finish(self, ending: Ending, began: Instant) -> MissionResult {
         let metrics = self.mission.metrics(&self.flown);
+        // What the aircraft is left to fly: none after arriving.
+        let backup = match (&self.previous, ending.status) {
+            (_, MissionStatus::ReachedGoal) | (None, _) => Vec::new(),
+            (Some(p), _) => p.chain[1..].to_vec(),
+        };
         MissionResult {
             status: ending.status,
+            backup,
             reason: ending.reason,
             reroutes: self.stuck.reroutes,
             segments: self.flown,

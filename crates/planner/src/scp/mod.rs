@@ -89,6 +89,10 @@ pub struct ScpSettings {
     /// metre by which the holding circle at the window's end cuts into a
     /// static obstacle. Zero turns it off.
     pub loiter_weight: f64,
+    /// The same preference's weight when the window must carry a backup:
+    /// there a plan whose holding circle is blocked is likely to be refused
+    /// by the backup's exact check, so the SCP is steered harder.
+    pub backup_weight: f64,
     /// Real-time iteration, for receding-horizon windows
     /// (`Solver::receding`): after this many accepted steps, stop at the
     /// first iterate that passes the exact check instead of running to
@@ -132,6 +136,7 @@ impl Default for ScpSettings {
             turn_margin_relative: 2e-5,
             tolerance: 1e-3,
             loiter_weight: 0.5,
+            backup_weight: 0.5,
             early_accept_after: 1,
             stall_steps: 3,
             early_tolerance: 0.1,
@@ -178,6 +183,10 @@ pub struct WindowProblem<'a> {
     /// Radius of the holding circle the window's end should leave room for
     /// (soft, see `ScpSettings::loiter_weight`); `None` for no preference.
     pub loiter_radius: Option<f64>,
+    /// When the window must carry a backup: the holding patterns and the
+    /// sensed disk, so that the holding circle steered for is the backup's
+    /// own and stays inside what was seen. It replaces `loiter_radius`.
+    pub backup: Option<BackupSteer>,
 }
 
 /// Counters that the window and mission reports aggregate.
@@ -267,8 +276,18 @@ impl<'a> WindowProblem<'a> {
             cost: config.cost(),
             settings: config.scp,
             loiter_radius: None,
+            backup: None,
         }
     }
+}
+
+/// What steers a window toward plans whose backup will verify.
+#[derive(Debug, Clone)]
+pub struct BackupSteer {
+    /// The holding patterns the limits admit.
+    pub patterns: crate::backup::Patterns,
+    /// The disk inside which every obstacle is known.
+    pub sensed: crate::backup::Sensed,
 }
 
 impl<'a> WindowProblem<'a> {
@@ -684,9 +703,16 @@ impl<'p, 'a> Solver<'p, 'a> {
 mod tests {
     use super::*;
 
-    /// A straight two-segment window flown at `length` per segment.
+    /// A straight two-segment window flown at `length` per segment, under
+    /// the paper's mean-speed limits (only the length is over).
     fn straight_window(length: f64) -> (WindowProblem<'static>, Vec<QuadBezier>) {
-        let config = crate::horizon::PlannerConfig::default();
+        let config = crate::horizon::PlannerConfig {
+            limits: crate::Limits {
+                instantaneous_speed_limits: false,
+                ..crate::Limits::default()
+            },
+            ..crate::horizon::PlannerConfig::default()
+        };
         let problem = WindowProblem::for_test(
             &config,
             Some(Vec2::new(0.5 * length, 0.0)),

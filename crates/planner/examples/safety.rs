@@ -1,0 +1,118 @@
+//! Safety per mission: how missions end (arrived, holding, no safe plan,
+//! budget, deadline), how many windows flew on an earlier plan or held, and
+//! whether the flown path and the backup left at the end clear every
+//! obstacle of the mission and every limit, checked exactly.
+//!
+//! `cargo run --release --example safety -- [set: paper|dense|traps|narrow] [count] [first seed]`
+//!
+//! SAFETY_BACKUP, SAFETY_INST (0 or 1), SAFETY_WEIGHT (backup steering) and
+//! SAFETY_TAIL (viability tail) override the defaults.
+//!
+//! Tune on the first seeds; report on seeds never tuned on (e.g. 10001).
+use planner::check::{check_chain, Tolerance};
+use planner::mission::{plan_mission, MissionStatus, WindowOutcome};
+use planner::scenario::Scenario;
+use planner::{Objective, QuadBezier};
+
+/// Dead ends 10–14 m wide between the circles' edges, 45–70 m deep, their
+/// mouth toward the start, the goal reachable around them.
+fn narrow_dead_ends() -> Vec<Scenario> {
+    let mut out = Vec::new();
+    for (i, width) in [16.0, 17.0, 18.0, 19.0, 20.0, 16.5].into_iter().enumerate() {
+        for (j, depth) in [45.0, 70.0].into_iter().enumerate() {
+            let turn = [-0.2, 0.0, 0.2][(i + j) % 3];
+            out.push(Scenario::dead_end(width, depth, turn));
+        }
+    }
+    out
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let set = args.get(1).map(String::as_str).unwrap_or("paper");
+    let count: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let first: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let scenarios: Vec<Scenario> = match set {
+        "dense" => (first..first + count).map(Scenario::dense_random).collect(),
+        "traps" => Scenario::trap_set(),
+        "narrow" => narrow_dead_ends(),
+        _ => (first..first + count).map(Scenario::paper_random).collect(),
+    };
+    for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        let mut tally = std::collections::BTreeMap::<String, usize>::new();
+        let (mut violations, mut flew_on, mut held, mut windows_all) = (0, 0, 0, 0);
+        let (mut starts, mut solves) = (0usize, 0usize);
+        let mut window_ms = Vec::new();
+        let mut objective_sum = 0.0;
+        for sc in &scenarios {
+            let mut mission = sc.mission();
+            mission.config.objective = objective;
+            let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+            if let Some(b) = env("SAFETY_BACKUP") {
+                mission.config.backup = b > 0.0;
+            }
+            if let Some(i) = env("SAFETY_INST") {
+                mission.config.limits.instantaneous_speed_limits = i > 0.0;
+            }
+            if let Some(w) = env("SAFETY_WEIGHT") {
+                mission.config.scp.backup_weight = w;
+            }
+            if let Some(t) = env("SAFETY_TAIL") {
+                mission.config.viability_tail = t as usize;
+            }
+            let r = plan_mission(&mission, None).expect("valid scenario");
+            *tally.entry(format!("{:?}", r.status)).or_default() += 1;
+            if r.status == MissionStatus::ReachedGoal {
+                objective_sum += match objective {
+                    Objective::Length => r.metrics.length,
+                    Objective::Time => r.metrics.time,
+                    Objective::Energy => r.metrics.energy,
+                };
+            } else if std::env::var("SAFETY_VERBOSE").is_ok() {
+                println!("  {:?} {:?}: {:?}", sc.name, r.status, r.reason);
+            }
+            let mut chain: Vec<QuadBezier> = r.segments.iter().map(|s| s.curve).collect();
+            chain.extend(r.backup.iter().map(|s| s.curve));
+            let obstacles: Vec<_> = mission
+                .field
+                .obstacles
+                .iter()
+                .map(|o| planner::Obstacle {
+                    radius: o.radius + mission.config.safety_margin,
+                    ..*o
+                })
+                .collect();
+            let verdict = check_chain(
+                &chain,
+                0.0,
+                &mission.config.limits,
+                &obstacles,
+                r.status == MissionStatus::ReachedGoal,
+                &Tolerance::default(),
+            );
+            violations += (!verdict.is_feasible()) as usize;
+            for w in &r.windows {
+                windows_all += 1;
+                starts += w.starts_tried;
+                solves += w.stats.solves;
+                window_ms.push(w.wall_time_ms);
+                match w.outcome {
+                    WindowOutcome::FlewPreviousPlan => flew_on += 1,
+                    WindowOutcome::Held => held += 1,
+                    _ => {}
+                }
+            }
+        }
+        window_ms.sort_by(f64::total_cmp);
+        let q = |p: f64| window_ms[((window_ms.len() - 1) as f64 * p) as usize];
+        let reached = tally.get("ReachedGoal").copied().unwrap_or(0).max(1);
+        println!(
+            "{set} {objective:?}: {tally:?} violations {violations} | windows {windows_all}, flew on {flew_on}, held {held}, starts/window {:.2}, solves/window {:.1} | window p50 {:.2} ms p99 {:.1} ms | mean objective (arrived) {:.2}",
+            starts as f64 / windows_all as f64,
+            solves as f64 / windows_all as f64,
+            q(0.5),
+            q(0.99),
+            objective_sum / reached as f64
+        );
+    }
+}
