@@ -3,6 +3,7 @@
 
 use crate::aircraft::Aircraft;
 use crate::bezier::Vec2;
+use crate::error::{invalid, PlanError};
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::{PlannerConfig, StartPolicy};
 use crate::limits::Limits;
@@ -110,6 +111,25 @@ impl Default for Scenario {
     }
 }
 
+/// The kinds of scenario [`Scenario::generated`] builds, by the names its
+/// callers (the Python module, the service, the CLI) use.
+pub const GENERATED_KINDS: [&str; 4] = ["paper", "dense", "figure9", "figure10"];
+
+/// The figures' velocity variants: as printed in the paper, or as in the
+/// authors' code.
+pub const FIGURE_VARIANTS: [&str; 2] = ["paper", "code"];
+
+fn variant_name(code_velocities: bool) -> &'static str {
+    FIGURE_VARIANTS[usize::from(code_velocities)]
+}
+
+fn one_of(field: &str, allowed: &[&str], got: &str) -> PlanError {
+    invalid(
+        field,
+        format!("must be one of {}, got {got:?}", allowed.join(", ")),
+    )
+}
+
 fn v(p: [f64; 2]) -> Vec2 {
     Vec2::new(p[0], p[1])
 }
@@ -196,6 +216,48 @@ impl Scenario {
         }
     }
 
+    /// A generated scenario by name, as the Python module, the service and
+    /// the CLI ask for one: `kind` is one of [`GENERATED_KINDS`]; `seed`
+    /// draws the `paper` and `dense` fields and `variant` (one of
+    /// [`FIGURE_VARIANTS`]) picks the figures' velocities, each ignored where
+    /// it does not apply. The scenario minimises `objective`; for any
+    /// objective but length its name says which (`paper_random-3-energy`), so
+    /// that one field's documents under the three objectives keep apart.
+    pub fn generated(
+        kind: &str,
+        seed: u64,
+        variant: &str,
+        objective: &str,
+    ) -> Result<Scenario, PlanError> {
+        let build: fn(u64, bool) -> Scenario = match kind {
+            "paper" => |seed, _| Scenario::paper_random(seed),
+            "dense" => |seed, _| Scenario::dense_random(seed),
+            "figure9" => |_, code_velocities| Scenario::figure_9(code_velocities),
+            "figure10" => |_, code_velocities| Scenario::figure_10(code_velocities),
+            _ => return Err(one_of("kind", &GENERATED_KINDS, kind)),
+        };
+        let code_velocities = match variant {
+            "paper" => false,
+            "code" => true,
+            _ => return Err(one_of("variant", &FIGURE_VARIANTS, variant)),
+        };
+        let Some(objective) = Objective::parse(objective) else {
+            return Err(one_of(
+                "objective",
+                &["length", "time", "energy"],
+                objective,
+            ));
+        };
+        let mut scenario = build(seed, code_velocities);
+        scenario.objective = objective;
+        if objective != Objective::Length {
+            scenario.name = scenario
+                .name
+                .map(|name| format!("{name}-{}", objective.name()));
+        }
+        Ok(scenario)
+    }
+
     /// A field like the paper's (sec. II.A): 40–60 circles of radius 4–7 with
     /// centres uniform in [5, 95]², start (0, 0), goal (100, 100); circles
     /// that would cover the start or the goal (with 1 m to spare) are drawn
@@ -207,7 +269,7 @@ impl Scenario {
         let goal = [100.0, 100.0];
         let obstacles = random_circles(&mut rng, n, (4.0, 7.0), 1.0, start, goal);
         Scenario {
-            name: Some(format!("paper-random-{seed}")),
+            name: Some(format!("paper_random-{seed}")),
             start,
             goal,
             static_obstacles: obstacles,
@@ -235,7 +297,7 @@ impl Scenario {
                 .collect();
             if GuideMap::new(v(goal), grown).cost_to_go(v(start)).is_some() {
                 return Scenario {
-                    name: Some(format!("dense-random-{seed}")),
+                    name: Some(format!("dense-{seed}")),
                     start,
                     goal,
                     static_obstacles: obstacles,
@@ -403,10 +465,7 @@ impl Scenario {
             })
             .collect();
         Scenario {
-            name: Some(format!(
-                "figure-9-{}",
-                if code_velocities { "code" } else { "paper" }
-            )),
+            name: Some(format!("figure9-{}", variant_name(code_velocities))),
             static_obstacles: vec![StaticObstacleDoc {
                 center: [10.0, 90.0],
                 radius: 4.0,
@@ -421,10 +480,7 @@ impl Scenario {
     pub fn figure_10(code_velocities: bool) -> Scenario {
         let s = if code_velocities { 5.0 } else { 4.0 };
         Scenario {
-            name: Some(format!(
-                "figure-10-{}",
-                if code_velocities { "code" } else { "paper" }
-            )),
+            name: Some(format!("figure10-{}", variant_name(code_velocities))),
             static_obstacles: vec![StaticObstacleDoc {
                 center: [10.0, 90.0],
                 radius: 4.0,
@@ -442,6 +498,110 @@ impl Scenario {
                 },
             ],
             ..Scenario::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+        (v(a) - v(b)).norm()
+    }
+
+    /// Every circle of `s` has its centre in [5, 95]², a radius in
+    /// `radii` and `keep_clear` metres to spare at the start and the goal.
+    fn assert_drawn_as(
+        s: &Scenario,
+        count: std::ops::RangeInclusive<usize>,
+        radii: (f64, f64),
+        keep_clear: f64,
+    ) {
+        assert!(count.contains(&s.static_obstacles.len()), "{:?}", s.name);
+        assert!(s.dynamic_obstacles.is_empty());
+        for o in &s.static_obstacles {
+            assert!(o.center.iter().all(|c| (5.0..=95.0).contains(c)), "{o:?}");
+            assert!((radii.0..=radii.1).contains(&o.radius), "{o:?}");
+            for end in [s.start, s.goal] {
+                assert!(distance(o.center, end) - o.radius > keep_clear, "{o:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn paper_fields_follow_the_recipe_and_the_seed() {
+        for seed in 0..20 {
+            let s = Scenario::paper_random(seed);
+            assert_drawn_as(&s, 40..=60, (4.0, 7.0), 1.0);
+            assert_eq!((s.start, s.goal), ([0.0, 0.0], [100.0, 100.0]));
+            assert_eq!(s, Scenario::paper_random(seed));
+            assert_ne!(
+                s.static_obstacles,
+                Scenario::paper_random(seed + 1).static_obstacles
+            );
+        }
+    }
+
+    #[test]
+    fn dense_fields_follow_the_recipe_and_leave_a_corridor() {
+        for seed in 0..10 {
+            let s = Scenario::dense_random(seed);
+            assert_drawn_as(&s, 80..=120, (2.0, 5.0), 2.0);
+            assert_eq!(s, Scenario::dense_random(seed));
+            let grown = s
+                .static_obstacles
+                .iter()
+                .map(|o| Circle {
+                    center: v(o.center),
+                    radius: o.radius + 1.0,
+                })
+                .collect();
+            let guide = GuideMap::new(v(s.goal), grown);
+            assert!(guide.cost_to_go(v(s.start)).is_some(), "{:?}", s.name);
+        }
+    }
+
+    #[test]
+    fn generated_scenarios_are_the_generators_under_their_names() {
+        let cases = [
+            ("paper", Scenario::paper_random(7), "paper_random-7"),
+            ("dense", Scenario::dense_random(7), "dense-7"),
+            ("figure9", Scenario::figure_9(true), "figure9-code"),
+            ("figure10", Scenario::figure_10(true), "figure10-code"),
+        ];
+        assert_eq!(cases.each_ref().map(|c| c.0), GENERATED_KINDS);
+        for (kind, expected, name) in cases {
+            let s = Scenario::generated(kind, 7, "code", "length").expect("a known kind");
+            assert_eq!(s, expected);
+            assert_eq!(s.name.as_deref(), Some(name));
+            let energy = Scenario::generated(kind, 7, "code", "energy").expect("a known kind");
+            assert_eq!(energy.objective, Objective::Energy);
+            assert_eq!(energy.name, Some(format!("{name}-energy")));
+            assert_eq!(energy.static_obstacles, expected.static_obstacles);
+        }
+        let printed = Scenario::generated("figure10", 0, "paper", "time").expect("known names");
+        assert_eq!(
+            printed.dynamic_obstacles,
+            Scenario::figure_10(false).dynamic_obstacles
+        );
+    }
+
+    #[test]
+    fn generated_refuses_unknown_names_naming_the_argument() {
+        for (kind, variant, objective, field) in [
+            ("sparse", "paper", "length", "kind"),
+            ("figure9", "printed", "length", "variant"),
+            ("paper", "", "length", "variant"),
+            ("paper", "paper", "speed", "objective"),
+        ] {
+            match Scenario::generated(kind, 1, variant, objective) {
+                Err(PlanError::InvalidInput { field: f, reason }) => {
+                    assert_eq!(f, field);
+                    assert!(reason.starts_with("must be one of"), "{reason}");
+                }
+                other => panic!("{kind} {variant} {objective}: {other:?}"),
+            }
         }
     }
 }
