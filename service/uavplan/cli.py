@@ -146,16 +146,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:
+    import uavplan
     from uavplan import scenarios
 
-    if args.kind == "paper":
-        doc = scenarios.paper_random(args.seed, args.objective)
-    elif args.kind == "dense":
-        doc = scenarios.dense(args.seed, args.objective)
-    elif args.kind == "figure9":
-        doc = scenarios.figure9(args.variant, args.objective)
-    else:
-        doc = scenarios.figure10(args.variant, args.objective)
+    try:
+        doc = scenarios.generate(args.kind, args.seed, args.objective, args.variant)
+    except uavplan.InvalidInputError as e:
+        print(f"uavplan scenario: invalid input: {e.field}: {e.reason}", file=sys.stderr)
+        return EXIT_INVALID
     text = json.dumps(doc, indent=2) + "\n"
     if args.out:
         Path(args.out).write_text(text)

@@ -3,6 +3,7 @@
 //! and exceptions out, the GIL released while planning, and no panic ever
 //! crossing into the interpreter.
 
+mod arguments;
 mod convert;
 mod errors;
 mod results;
@@ -103,6 +104,34 @@ fn trap_scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
     convert::to_python(py, &Scenario::trap_set())
 }
 
+/// A generated scenario document: the paper's random field (``kind="paper"``)
+/// or a dense field (``"dense"``) drawn from ``seed``, or the paper's Figure 9
+/// or 10 (``"figure9"``, ``"figure10"``) with its ``variant``'s velocities
+/// (``"paper"`` as printed, ``"code"`` as in the authors' code), minimising
+/// ``objective``. Each argument is checked even where it does not apply; a
+/// bad one raises ``InvalidInputError`` naming it.
+#[pyfunction]
+#[pyo3(
+    signature = (kind, seed=None, objective=None, variant=None),
+    text_signature = "(kind, seed=1, objective='length', variant='paper')"
+)]
+fn scenario<'py>(
+    py: Python<'py>,
+    kind: &Bound<'py, PyAny>,
+    seed: Option<&Bound<'py, PyAny>>,
+    objective: Option<&Bound<'py, PyAny>>,
+    variant: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let kind = arguments::text("kind", Some(kind), "")?;
+    let seed = arguments::seed(seed, 1)?;
+    let objective = arguments::text("objective", objective, "length")?;
+    let variant = arguments::text("variant", variant, "paper")?;
+    let doc = guarded(py, move || {
+        Scenario::generated(&kind, seed, &variant, &objective)
+    })?;
+    convert::to_python(py, &doc)
+}
+
 /// The defaults (limits, aircraft, window), as a document.
 #[pyfunction]
 fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
@@ -118,6 +147,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Planner>()?;
     m.add_function(wrap_pyfunction!(defaults, m)?)?;
     m.add_function(wrap_pyfunction!(trap_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

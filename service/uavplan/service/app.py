@@ -20,6 +20,9 @@ Answers
   than ``schemas.MAX_SAMPLES`` (100 000) is a 422
   naming ``samples_hz`` (for a mission, before planning when even the straight
   line from start to goal would give too many, otherwise once its length is known).
+* ``GET /scenarios/{kind}?seed=&objective=&variant=`` → 200 with a generated scenario
+  document, the core's own (``uavplan.scenarios.generate``): the paper's random field or a
+  dense field by ``seed``, or Figure 9 or 10 by ``variant``. Bad parameters → 422 naming them.
 * Every error is ``{"detail": [{"field": ..., "reason": ...}, ...]}``: 401 (API
   key), 404/405, 413 (body too large), 422 (validation, including a start or
   goal inside an obstacle: ``{"field": "state.position", "reason": "lies
@@ -38,7 +41,7 @@ from typing import Annotated, Any, TypeVar
 
 import anyio
 import anyio.to_thread
-from fastapi import Body, Depends, FastAPI, Request
+from fastapi import Body, Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, PlainTextResponse
@@ -47,7 +50,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import uavplan
-from uavplan import DeadlineError, InfeasibleError, InvalidInputError, PlanningError
+from uavplan import DeadlineError, InfeasibleError, InvalidInputError, PlanningError, scenarios
 from uavplan.service import schemas
 from uavplan.service.metrics import CONTENT_TYPE, MetricsMiddleware, Registry
 from uavplan.service.settings import Settings
@@ -114,8 +117,9 @@ def core_field(field: str) -> str:
 
 
 def _loc(loc: tuple[Any, ...]) -> str:
+    """A validation error's field: ``limits.min_length`` for the body, ``seed`` for a query parameter."""
     parts = [str(p) for p in loc]
-    if parts and parts[0] == "body":
+    if parts and parts[0] in ("body", "path", "query"):
         parts = parts[1:]
     return ".".join(parts) or "body"
 
@@ -416,6 +420,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if req.samples_hz is not None:
             doc["samples"] = samples(result, req.samples_hz)
         return PlanJSONResponse(doc)
+
+    # Public, like the viewer page that loads it before any key is typed: it plans nothing.
+    # A plain function, so FastAPI runs it in a worker thread (a dense field takes milliseconds).
+    @app.get(
+        "/scenarios/{kind}",
+        response_model=None,
+        responses={200: {"model": schemas.Scenario}, 422: err},
+        summary="A generated scenario: a random field by seed, or the paper's Figure 9 or 10",
+    )
+    def scenario(
+        kind: schemas.ScenarioKind,
+        seed: Annotated[int, Query(ge=0, le=schemas.MAX_SEED, description="draws paper and dense")] = 1,
+        objective: schemas.Objective = schemas.DEFAULTS["objective"],
+        variant: Annotated[
+            schemas.FigureVariant, Query(description="figure velocities: as printed or as coded")
+        ] = "paper",
+    ) -> JSONResponse:
+        try:
+            return PlanJSONResponse(scenarios.generate(kind, seed, objective, variant))
+        except InvalidInputError as e:
+            raise invalid(e) from None
 
     @app.get("/healthz", summary="Liveness")
     async def healthz() -> dict[str, str]:

@@ -40,6 +40,11 @@ MAX_VIABILITY_TAIL: int = int(DEFAULTS["max_viability_tail"])
 Objective = Literal["length", "time", "energy"]
 StartPolicy = Literal["paper", "first_feasible"]
 GuidanceMode = Literal["paper", "shortest_path"]
+#: What ``GET /scenarios/{kind}`` generates (the core's ``GENERATED_KINDS``), and the figures' velocities.
+ScenarioKind = Literal["paper", "dense", "figure9", "figure10"]
+FigureVariant = Literal["paper", "code"]
+#: Seeds of the generated fields are 64-bit unsigned integers.
+MAX_SEED = 2**64 - 1
 
 
 # Each number type is a JSON number (ints too, never strings or booleans), finite, within its bounds.
@@ -217,7 +222,7 @@ class PlanRequest(Strict):
 
 
 class Scenario(Strict):
-    """The scenario document (same names as ``uavplan.scenarios``)."""
+    """The scenario document (as ``uavplan.scenarios`` and ``GET /scenarios/{kind}`` give it)."""
 
     name: Annotated[str, Field(max_length=200)] | None = None
     start: Point = _scenarios.START
