@@ -1,7 +1,8 @@
 """The viewer page in a real headless Chromium (Debian's ``chromium``), driven by Playwright.
 
 A uvicorn on 127.0.0.1 (a free port) serves :func:`uavplan.service.app.create_app` with
-:func:`uavplan.service.viewer.mount_viewer`. The test loads ``GET /``, picks a seed, clicks
+:func:`uavplan.service.viewer.mount_viewer`. The test loads ``GET /``, picks a seed, checks that
+the page's field is the planner's generator's for that seed (``uavplan.scenarios``), clicks
 "Plan mission", checks that the path and the metrics appear, steps through the windows
 (buttons and keyboard), checks that an API error is shown plainly, and saves screenshots to
 ``tests/artifacts/`` (``viewer.png``: the whole page; ``viewer-figure.png``: the plot only).
@@ -22,6 +23,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from uavplan import scenarios
 
 CHROMIUM = Path(os.environ.get("UAVPLAN_CHROMIUM", "/usr/bin/chromium"))
 CHROMIUM_ARGS = [
@@ -120,17 +122,43 @@ def _metric(pg: object, name: str) -> str:
     return pg.locator(f"td[data-m='{name}']").inner_text()  # type: ignore[attr-defined]
 
 
+#: What the page draws of a scenario, and what must be the generator's.
+FIELD_KEYS = ("name", "start", "goal", "static_obstacles", "dynamic_obstacles", "limits")
+
+
+def _shown_field(pg: object) -> dict[str, object]:
+    doc = pg.evaluate("() => window.uavplanViewer.state.scenario")  # type: ignore[attr-defined]
+    return {k: doc[k] for k in FIELD_KEYS}
+
+
+def _generated_field(doc: dict[str, object]) -> dict[str, object]:
+    return {k: doc[k] for k in FIELD_KEYS}
+
+
+def _new_scenario(pg: object, kind: str | None, seed: str | None = None) -> object:
+    """Picks a scenario in the page (``None``: the kind it shows); returns the GET /scenarios
+    request that "New scenario" made."""
+    if kind is not None:
+        pg.select_option("#scenario-kind", kind)  # type: ignore[attr-defined]
+    if seed is not None:
+        pg.fill("#seed", seed)  # type: ignore[attr-defined]
+    wanted = lambda req: req.method == "GET" and "/scenarios/" in req.url  # noqa: E731
+    with pg.expect_request(wanted) as request:  # type: ignore[attr-defined]
+        pg.get_by_role("button", name="New scenario").click()  # type: ignore[attr-defined]
+    return request.value
+
+
 def test_plan_step_and_screenshot(page: object) -> None:
     pg = page
     expect = sync_api.expect
     expect(pg).to_have_title("uavplan viewer")
-    # a random field from a seed
-    pg.select_option("#scenario-kind", "random")
-    pg.fill("#seed", SEED)
-    pg.get_by_role("button", name="New scenario").click()
-    expect(pg.locator("#status")).to_contain_text(f"page_random-{SEED}")
-    n_static = pg.locator("#plot circle[data-kind='static']").count()
-    assert 40 <= n_static <= 60
+    # a random field from a seed: the planner's generator's, drawn circle for circle
+    request = _new_scenario(pg, "random", SEED)
+    assert "/scenarios/paper?" in request.url and f"seed={SEED}" in request.url
+    generated = scenarios.paper_random(int(SEED))
+    expect(pg.locator("#status")).to_contain_text(f"“{generated['name']}”")
+    assert _shown_field(pg) == _generated_field(generated)
+    expect(pg.locator("#plot circle[data-kind='static']")).to_have_count(len(generated["static_obstacles"]))
     pg.select_option("#objective", "length")
     pg.check("#full-knowledge")
 
@@ -189,11 +217,33 @@ def test_plan_step_and_screenshot(page: object) -> None:
     assert planned_s < 120
 
 
+def test_dense_field_and_a_bad_seed(page: object) -> None:
+    pg = page
+    expect = sync_api.expect
+    request = _new_scenario(pg, "dense", "2")
+    assert "/scenarios/dense?" in request.url
+    generated = scenarios.dense(2)
+    expect(pg.locator("#status")).to_contain_text(f"“{generated['name']}”")
+    assert _shown_field(pg) == _generated_field(generated)
+    expect(pg.locator("#plot circle[data-kind='static']")).to_have_count(len(generated["static_obstacles"]))
+    # a seed the generator refuses: the service's 422 is shown, naming the seed; the field stays
+    _new_scenario(pg, None, "-3")
+    err = pg.locator("#error")
+    expect(err).to_be_visible()
+    expect(err).to_contain_text("422")
+    expect(err).to_contain_text("seed")
+    assert _shown_field(pg) == _generated_field(generated)
+    pg.fill("#seed", SEED)
+    assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
+
+
 def test_moving_obstacles_and_api_error(page: object) -> None:
     pg = page
     expect = sync_api.expect
     pg.select_option("#scenario-kind", "fig10-paper")
     expect(pg.locator("#plot circle[data-kind='dynamic']")).to_have_count(2)
+    expect(pg.locator("#status")).to_contain_text("figure10-paper")
+    assert _shown_field(pg) == _generated_field(scenarios.figure10("paper"))
     pg.get_by_role("button", name="Plan mission").click()
     pg.wait_for_selector("body[data-planned='true']", timeout=120_000)
     expect(pg.locator("#plan")).to_be_enabled(timeout=120_000)
@@ -222,9 +272,8 @@ def test_guidance_select_reaches_the_requests(page: object) -> None:
     expect = sync_api.expect
     options = pg.locator("#guidance option")
     assert options.evaluate_all("os => os.map(o => o.value)") == ["paper", "shortest_path"]
-    pg.select_option("#scenario-kind", "random")
-    pg.fill("#seed", SEED)
-    pg.get_by_role("button", name="New scenario").click()
+    _new_scenario(pg, "random", SEED)
+    expect(pg.locator("#status")).to_contain_text(f"paper_random-{SEED}")
     pg.uncheck("#full-knowledge")
     pg.select_option("#guidance", "shortest_path")
 

@@ -8,7 +8,8 @@ Call :func:`mount_viewer` on an application made by
     mount_viewer(app)
 
 The page (``static/index.html``, ``viewer.js``, ``viewer.css``) talks to the
-service's own ``POST /missions`` and ``POST /plan``; it has no other backend.
+service's own ``GET /scenarios/{kind}`` (its fields are the planner's), ``POST
+/missions`` and ``POST /plan``; it has no other backend.
 """
 
 from __future__ import annotations

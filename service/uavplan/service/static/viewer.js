@@ -1,6 +1,7 @@
 /* uavplan viewer: draws a scenario and the service's mission answer in SVG.
  *
- * No build step, no dependencies. Talks to the same origin: POST /missions
+ * No build step, no dependencies. Talks to the same origin: GET /scenarios/{kind} (the
+ * planner's own generator, so a seed gives the field uavplan.scenarios gives), POST /missions
  * (receding horizon and, for the overlay, full knowledge) and POST /plan
  * (to show one window's look-ahead: the window is re-planned from the state
  * the mission reached at that window's start).
@@ -32,67 +33,20 @@
     return "rgb(253,231,37)";
   }
 
-  // --- the page's own seeded random field ----------------------------------------------------
-  // mulberry32: small, fast, deterministic per seed. This is the page's generator; it follows the
-  // paper's recipe but does not reproduce uavplan.scenarios.paper_random (numpy's generator).
-  function mulberry32(seed) {
-    let a = seed >>> 0;
-    return function () {
-      a = (a + 0x6d2b79f5) >>> 0;
-      let t = a;
-      t = Math.imul(t ^ (t >>> 15), t | 1);
-      t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
-      return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
-    };
-  }
-
+  // The defaults a loaded document or the empty field may leave out.
   const START = [0, 0];
   const GOAL = [100, 100];
   const LIMITS = { segment_time: 1.0, min_length: 10.0, max_length: 15.0, min_turn_radius: 5.0 };
-  const IRRELEVANT_STATIC = { center: [10, 90], radius: 4 };
 
-  function baseDoc(name, statics, dynamics) {
-    return {
-      name,
-      start: START.slice(),
-      goal: GOAL.slice(),
-      static_obstacles: statics,
-      dynamic_obstacles: dynamics,
-      limits: { ...LIMITS },
-      segments_per_window: Number($("segments").value) || 3,
-      objective: $("objective").value,
-      guidance: $("guidance").value,
-    };
-  }
-
-  function randomField(seed) {
-    const rnd = mulberry32(seed * 2654435761 + 12345);
-    const n = 40 + Math.floor(rnd() * 21); // 40..60
-    const statics = [];
-    const keepClear = 1.0;
-    while (statics.length < n) {
-      const c = [5 + 90 * rnd(), 5 + 90 * rnd()];
-      const r = 4 + 3 * rnd();
-      const clear = [START, GOAL].every((p) => Math.hypot(c[0] - p[0], c[1] - p[1]) > r + keepClear);
-      if (clear) statics.push({ center: [round3(c[0]), round3(c[1])], radius: round3(r) });
-    }
-    return baseDoc(`page_random-${seed}`, statics, []);
-  }
-
-  function figure9(variant) {
-    const vy = variant === "code" ? 6.25 : -6.25;
-    const dyn = [[75, 25], [95, 25], [75, 5]].map((c) => ({ center: c, radius: 7, velocity: [-6.25, vy] }));
-    return baseDoc(`figure9-${variant}`, [{ ...IRRELEVANT_STATIC }], dyn);
-  }
-
-  function figure10(variant) {
-    const s = variant === "code" ? 5 : 4;
-    const dyn = [
-      { center: [75, 25], radius: 10, velocity: [-s, s] },
-      { center: [25, 75], radius: 10, velocity: [s, -s] },
-    ];
-    return baseDoc(`figure10-${variant}`, [{ ...IRRELEVANT_STATIC }], dyn);
-  }
+  // The kind select's options as GET /scenarios/{kind} parameters; "empty" has no generator.
+  const GENERATED = {
+    random: { kind: "paper", seeded: true },
+    dense: { kind: "dense", seeded: true },
+    "fig9-paper": { kind: "figure9", variant: "paper" },
+    "fig9-code": { kind: "figure9", variant: "code" },
+    "fig10-paper": { kind: "figure10", variant: "paper" },
+    "fig10-code": { kind: "figure10", variant: "code" },
+  };
 
   function round3(x) {
     return Math.round(x * 1000) / 1000;
@@ -109,6 +63,7 @@
     busy: false,
     view: null, // world -> pixel mapping
     planToken: 0,
+    scenarioToken: 0,
   };
 
   // --- helpers -------------------------------------------------------------------------------
@@ -185,13 +140,11 @@
     s.className = "status" + (kind ? " " + kind : "");
   }
 
-  async function post(path, body) {
-    const headers = { "Content-Type": "application/json" };
-    const key = $("api-key").value;
-    if (key) headers["X-API-Key"] = key;
+  // A JSON answer of the service; an error answer is thrown as {title, items} for showError.
+  async function request(path, init) {
     let resp;
     try {
-      resp = await fetch(path, { method: "POST", headers, body: JSON.stringify(body) });
+      resp = await fetch(path, init);
     } catch (e) {
       throw { title: `Could not reach the service (${path})`, items: [{ field: null, reason: String(e) }] };
     }
@@ -210,17 +163,38 @@
     return doc;
   }
 
+  function post(path, body) {
+    const headers = { "Content-Type": "application/json" };
+    const key = $("api-key").value;
+    if (key) headers["X-API-Key"] = key;
+    return request(path, { method: "POST", headers, body: JSON.stringify(body) });
+  }
+
   // --- scenario --------------------------------------------------------------------------------
-  function newScenario() {
-    const kind = $("scenario-kind").value;
-    const seed = Math.max(0, Math.floor(Number($("seed").value) || 0));
+  // The field comes from the service; the planner settings stay the page's controls'.
+  async function newScenario() {
+    const choice = GENERATED[$("scenario-kind").value];
+    const token = ++state.scenarioToken;
     let doc;
-    if (kind === "random") doc = randomField(seed);
-    else if (kind === "fig9-paper") doc = figure9("paper");
-    else if (kind === "fig9-code") doc = figure9("code");
-    else if (kind === "fig10-paper") doc = figure10("paper");
-    else if (kind === "fig10-code") doc = figure10("code");
-    else doc = baseDoc("empty", [], []);
+    if (!choice) {
+      doc = { name: "empty", static_obstacles: [], dynamic_obstacles: [] };
+    } else {
+      const params = new URLSearchParams({ objective: $("objective").value });
+      // The seed goes as typed (a JS number would round seeds past 2^53); the service checks it.
+      if (choice.seeded) params.set("seed", $("seed").value.trim() || "0");
+      if (choice.variant) params.set("variant", choice.variant);
+      try {
+        doc = await request(`/scenarios/${choice.kind}?${params}`, { headers: { Accept: "application/json" } });
+      } catch (e) {
+        if (token !== state.scenarioToken) return;
+        showError(e.title || "No scenario", e.items || []);
+        setStatus("The service gave no scenario (see the error below).", "bad");
+        return;
+      }
+    }
+    if (token !== state.scenarioToken) return; // a later choice is on its way
+    doc.guidance = $("guidance").value;
+    doc.segments_per_window = Math.floor(Number($("segments").value)) || doc.segments_per_window;
     setScenario(doc);
   }
 
@@ -261,7 +235,7 @@
 
   // --- planning --------------------------------------------------------------------------------
   async function planMission() {
-    if (state.busy) return;
+    if (state.busy || !state.scenario) return;
     clearError();
     stopPlay();
     const doc = scenarioForRequest();
@@ -948,7 +922,7 @@
   function init() {
     $("generate").addEventListener("click", () => { clearError(); newScenario(); });
     $("scenario-kind").addEventListener("change", () => {
-      $("seed").disabled = $("scenario-kind").value !== "random";
+      $("seed").disabled = !(GENERATED[$("scenario-kind").value] || {}).seeded;
       clearError();
       newScenario();
     });
@@ -983,13 +957,14 @@
       if (pending) cancelAnimationFrame(pending);
       pending = requestAnimationFrame(() => { render(); renderBars(); });
     });
-    newScenario();
     updatePanel();
-    document.body.dataset.ready = "true";
+    newScenario().finally(() => {
+      document.body.dataset.ready = "true";
+    });
   }
 
   // exposed for tests and the console
-  window.uavplanViewer = { state, randomField, figure9, figure10, setScenario };
+  window.uavplanViewer = { state, newScenario, setScenario };
   if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", init);
   else init();
 })();
