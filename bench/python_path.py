@@ -2,8 +2,8 @@
 
     python -m bench.python_path [--obstacles 50] [--calls 400] [--repeats 5]
 
-Plans the same start window of a fixed field (``--obstacles`` circles from
-the first paper field, extended with a seeded draw if it has fewer) again
+Plans the same start window of a fixed field (the first ``--obstacles``
+circles of paper fields 1, 2, ... taken in turn) again
 and again through ``uavplan.plan_window`` with the obstacles as a list of
 dicts and as an (n, 3) numpy array, and prints, per input form, the median
 and p90 of the wall time per call and of the core's own ``solve_time_ms``,
@@ -26,12 +26,12 @@ from uavplan import scenarios
 
 
 def _field(n: int) -> list[dict[str, Any]]:
-    circles = list(scenarios.paper_random(1)["static_obstacles"])
-    rng = np.random.default_rng(7)
+    """``n`` circles from the core's paper fields; every one keeps clear of the start."""
+    circles: list[dict[str, Any]] = []
+    seed = 1
     while len(circles) < n:
-        c = rng.uniform(5, 95, 2)
-        if np.linalg.norm(c) > 12 and np.linalg.norm(c - 100) > 12:
-            circles.append({"center": c.tolist(), "radius": float(rng.uniform(4, 7))})
+        circles += scenarios.paper_random(seed)["static_obstacles"]
+        seed += 1
     return circles[:n]
 
 

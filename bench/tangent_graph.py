@@ -20,6 +20,11 @@ obstacle and never on a shortest path, so they need no nodes.
 Turn radius and speed limits are ignored: the result is a lower bound on the
 length of any admissible path through the static field. Dynamic obstacles are
 ignored.
+
+Independent of the core on purpose, as an oracle: the core has its own circle
+tangent graph (``crates/planner/src/guidance.rs``, the shortest-path guidance
+and the dense generator's corridor check), and this one, sharing no code with
+it, checks both the planner's paths and the generated fields' corridors.
 """
 
 from __future__ import annotations

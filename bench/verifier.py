@@ -1,7 +1,10 @@
 """Independent dense verifier for chains of quadratic Bezier segments.
 
-This module shares no code with the planner. It checks a committed path
-against a scenario document in continuous time:
+This module shares no code with the planner, on purpose: it is an oracle for
+the planner's answers, so a bug in the core cannot hide in both. (The fields
+it is given do come from the core's one scenario generator, through
+``uavplan.scenarios``; a field is input, not something checked here.) It
+checks a committed path against a scenario document in continuous time:
 
 * clearance to static circles and to moving circles (centre ``c + v * t`` in
   mission time), by dense sampling *and* by the exact closest approach of

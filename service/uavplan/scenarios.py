@@ -40,7 +40,6 @@ __all__ = [
 ]
 
 
-
 def _point(xy: list[float]) -> tuple[float, float]:
     x, y = xy
     return float(x), float(y)

@@ -36,7 +36,7 @@ fn main() {
         "dense" => (1..=fields).map(Scenario::dense_random).collect(),
         "traps" => Scenario::trap_set(),
         // A directory of scenario documents named <prefix><seed>.json (the
-        // bench writes the numpy fields as paper_random-<seed>.json).
+        // bench writes its fields as paper_random-<seed>.json).
         _ if set.contains('/') => (1..=fields)
             .map(|seed| {
                 let text =

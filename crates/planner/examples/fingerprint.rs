@@ -5,11 +5,11 @@
 //!
 //! `cargo run --release --example fingerprint -- [fields] [dir/prefix-] > after.txt`,
 //! then `diff before.txt after.txt`: no output means identical behaviour.
-//! It covers the Rust paper fields 1..=fields, the dense fields, the trap
-//! set and the paper's figures, under the defaults and under the paper's
-//! method, each with all three objectives, plus full knowledge on a few;
-//! with a scenario directory it adds those documents (the bench writes the
-//! numpy fields as `bench/out/scenarios/paper_random-<seed>.json`).
+//! It covers the paper fields 1..=fields, the dense fields, the trap set and
+//! the paper's figures, under the defaults and under the paper's method,
+//! each with all three objectives, plus full knowledge on a few; with a
+//! scenario directory it adds those documents (say edited ones, named
+//! `<prefix><seed>.json`).
 use planner::guidance::Guidance;
 use planner::horizon::StartPolicy;
 use planner::mission::{plan_full_knowledge, plan_mission, MissionResult};

@@ -211,7 +211,7 @@ const WARM_START_YIELD: f64 = 0.5;
 /// one when arriving, each second in line) before the warm start when the
 /// warm start is the further from feasible: its appended segment or a newly
 /// seen obstacle can leave it far off, and a start that fails costs several
-/// solves before the next is tried. Measured on Rust-seeded fields, the
+/// solves before the next is tried. Measured on the paper fields, the
 /// receding rule cut solves per window at the same arrivals and shortened
 /// the mean optimised length; putting whichever regular guess breaks the
 /// limits least first arrived as often but flew worse paths.
