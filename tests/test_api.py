@@ -798,7 +798,8 @@ def test_schemathesis_no_server_errors_and_responses_conform(mode: str) -> None:
     seen: dict[int, int] = {}
     for result in schema.get_all_operations():
         operation = result.ok()
-        if mode == "negative" and operation.method.upper() != "POST":
+        has_input = operation.method.upper() == "POST" or operation.query or operation.path_parameters
+        if mode == "negative" and not has_input:
             continue  # nothing to make invalid in a GET without parameters
 
         @settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))

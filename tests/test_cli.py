@@ -133,6 +133,15 @@ def test_scenario_writes_the_generator_document(
     assert code == 0 and json.loads(out) == expected
 
 
+@pytest.mark.parametrize(("argv", "field"), [(["--seed", "-1"], "seed"), (["--seed", str(2**64)], "seed")])
+def test_scenario_the_generator_refuses_exits_2_naming_the_field(
+    capsys: pytest.CaptureFixture[str], argv: list[str], field: str
+) -> None:
+    code, out, err = run(["scenario", *argv], capsys)
+    assert code == 2 and out == ""
+    assert f"invalid input: {field}:" in err, err
+
+
 def test_scenario_file_round_trips_through_plan(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "paper7.json"
     assert run(["scenario", "--seed", "7", "--out", str(path)], capsys)[0] == 0
