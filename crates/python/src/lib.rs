@@ -122,10 +122,10 @@ fn scenario<'py>(
     objective: Option<&Bound<'py, PyAny>>,
     variant: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let kind = arguments::text("kind", Some(kind), "")?;
-    let seed = arguments::seed(seed, 1)?;
-    let objective = arguments::text("objective", objective, "length")?;
-    let variant = arguments::text("variant", variant, "paper")?;
+    let kind = arguments::text("kind", kind)?;
+    let seed = arguments::seed_or(seed, 1)?;
+    let objective = arguments::text_or("objective", objective, "length")?;
+    let variant = arguments::text_or("variant", variant, "paper")?;
     let doc = guarded(py, move || {
         Scenario::generated(&kind, seed, &variant, &objective)
     })?;
