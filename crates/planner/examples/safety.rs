@@ -6,7 +6,8 @@
 //! `cargo run --release --example safety -- [set: paper|dense|traps|narrow] [count] [first seed]`
 //!
 //! SAFETY_BACKUP, SAFETY_INST (0 or 1), SAFETY_WEIGHT (backup steering) and
-//! SAFETY_TAIL (viability tail) override the defaults.
+//! SAFETY_TAIL (viability tail) override the defaults; SAFETY_OBJ picks one
+//! objective.
 //!
 //! Tune on the first seeds; report on seeds never tuned on (e.g. 10001).
 use planner::check::{check_chain, Tolerance};
@@ -38,7 +39,13 @@ fn main() {
         "narrow" => narrow_dead_ends(),
         _ => (first..first + count).map(Scenario::paper_random).collect(),
     };
+    let only = std::env::var("SAFETY_OBJ")
+        .ok()
+        .and_then(|o| Objective::parse(&o));
     for objective in [Objective::Length, Objective::Time, Objective::Energy] {
+        if only.is_some_and(|o| o != objective) {
+            continue;
+        }
         let mut tally = std::collections::BTreeMap::<String, usize>::new();
         let (mut violations, mut flew_on, mut held, mut windows_all) = (0, 0, 0, 0);
         let (mut starts, mut solves) = (0usize, 0usize);

@@ -5,8 +5,8 @@
 mod common;
 
 use planner::horizon::StartPolicy;
-use planner::horizon::{plan_window, PlannerConfig, Segment, State, WindowRequest};
-use planner::mission::{plan_mission, MissionStatus};
+use planner::horizon::{plan_window, PlannerConfig, Segment, State, WindowPlan, WindowRequest};
+use planner::mission::{plan_mission, plan_mission_with_failures, MissionResult, MissionStatus};
 use planner::scenario::Scenario;
 use planner::{Guidance, GuideMap, Objective, Obstacle, ObstacleField, PlanError, Vec2};
 use proptest::prelude::*;
@@ -39,8 +39,50 @@ fn window_to_the_goal<'a>(
     }
 }
 
+/// What a window commits the aircraft to: the segments its backup follows
+/// and the backup, or the whole plan when it arrives.
+fn committed(plan: &WindowPlan) -> Vec<Segment> {
+    match &plan.backup {
+        Some(b) => [&plan.segments[..b.follows], &b.segments[..]].concat(),
+        None => plan.segments.clone(),
+    }
+}
+
+/// The last `lap` segments of `chain` end where they began, at the velocity
+/// they began with.
+fn closes(chain: &[Segment], lap: usize) -> bool {
+    let (first, last) = (&chain[chain.len() - lap], &chain[chain.len() - 1]);
+    (last.curve.p[2] - first.curve.p[0]).norm() < 1e-9
+        && (last.curve.derivative(1.0) - first.curve.derivative(0.0)).norm() < 1e-9
+}
+
+/// The flown path and, unless the mission arrived, the backup it was left
+/// on: both pass the dense verifier against every obstacle of the mission.
+fn assert_flown_and_left_safe(result: &MissionResult, s: &Scenario) {
+    let chain = [&result.segments[..], &result.backup[..]].concat();
+    let short_last = result.reached_goal()
+        && result
+            .segments
+            .last()
+            .is_some_and(|seg| seg.length() < s.limits.min_length);
+    let report = common::verify(&chain, &all_obstacles(s), &s.limits, short_last);
+    assert!(
+        report.violations.is_empty(),
+        "{:?}: {:?}",
+        s.name,
+        report.violations
+    );
+    assert!(
+        result.reached_goal() || !result.backup.is_empty(),
+        "{:?} ended {:?} with nothing safe left to fly",
+        s.name,
+        result.status
+    );
+}
+
 fn assert_mission_safe(s: &Scenario) -> MissionStatus {
     let result = plan_mission(&s.mission(), None).expect("a valid scenario");
+    assert_flown_and_left_safe(&result, s);
     let short_last = result
         .segments
         .last()
@@ -457,9 +499,18 @@ proptest! {
         };
         match plan_window(&req) {
             Ok(plan) => {
+                // The plan, and what it commits to: the segments its backup
+                // follows and the backup, against every obstacle, seen or not.
                 let all: Vec<Obstacle> = field.obstacles.clone();
                 let report = common::verify(&plan.segments, &all, &config.limits, plan.short_last);
                 prop_assert!(report.violations.is_empty(), "{:?}", report.violations);
+                let chain = committed(&plan);
+                let report = common::verify(&chain, &all, &config.limits, plan.short_last && plan.backup.is_none());
+                prop_assert!(report.violations.is_empty(), "backup: {:?}", report.violations);
+                match &plan.backup {
+                    Some(b) => prop_assert!(b.follows >= 1 && closes(&chain, b.lap_len), "the backup ends in a closed lap"),
+                    None => prop_assert!(plan.reaches_goal, "a receding plan carries a backup"),
+                }
                 let v0 = plan.segments[0].curve.derivative(0.0);
                 prop_assert!((v0 - Vec2::new(heading.cos(), heading.sin()) * speed).norm() < 1e-9, "C1 with the state");
             }
@@ -532,4 +583,69 @@ fn real_time_iteration_solves_less_and_stays_safe() {
         totals[1] += solves[1];
     }
     assert!(totals[0] < totals[1], "{totals:?}");
+}
+
+#[test]
+fn a_mission_whose_windows_keep_failing_flies_on_its_backups_and_never_collides() {
+    // Every second window is made to fail, and every fifth with the two
+    // after it: three in a row. The aircraft flies on its commitment, holds
+    // when that runs out, and takes a fresh plan when a window finds one.
+    let fails = |i: usize| i > 0 && (i % 2 == 1 || i % 5 < 3);
+    let mut held_or_flew_on = 0;
+    for seed in [3, 8, 13] {
+        for objective in [Objective::Length, Objective::Time] {
+            let mut s = Scenario::paper_random(seed);
+            s.objective = objective;
+            let result = plan_mission_with_failures(&s.mission(), None, &fails).expect("valid");
+            assert_flown_and_left_safe(&result, &s);
+            assert_ne!(
+                result.status,
+                MissionStatus::NoSafePlan,
+                "seed {seed}: {:?}",
+                result.reason
+            );
+            held_or_flew_on += result
+                .windows
+                .iter()
+                .filter(|w| w.outcome != planner::mission::WindowOutcome::Planned)
+                .count();
+            for (i, w) in result.windows.iter().enumerate() {
+                if fails(i) {
+                    assert_ne!(
+                        w.outcome,
+                        planner::mission::WindowOutcome::Planned,
+                        "window {i}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(held_or_flew_on > 0);
+}
+
+#[test]
+fn a_goal_walled_in_by_a_ring_ends_holding_safely_with_the_reason() {
+    let ring: Vec<[f64; 2]> = (0..28)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 28.0;
+            [80.0 + 16.0 * a.cos(), 80.0 + 16.0 * a.sin()]
+        })
+        .collect();
+    let mut s = Scenario {
+        goal: [80.0, 80.0],
+        ..Scenario::default()
+    };
+    s.static_obstacles = ring
+        .iter()
+        .map(|c| planner::scenario::StaticObstacleDoc {
+            center: *c,
+            radius: 2.5,
+        })
+        .collect();
+    let result = plan_mission(&s.mission(), None).expect("valid");
+    assert_eq!(result.status, MissionStatus::Holding, "{:?}", result.reason);
+    assert!(result.reason.as_deref().is_some_and(|r| !r.is_empty()));
+    assert_flown_and_left_safe(&result, &s);
+    let lap = planner::backup::closed_lap(&result.backup).expect("it is left on a closed lap");
+    assert!(closes(&result.backup, lap));
 }

@@ -1,8 +1,10 @@
 //! The full-knowledge optimisation of a whole mission at once (the paper's
-//! sec. III.D comparison), started from the receding-horizon mission.
+//! sec. III.D comparison), started from the shortest path around every
+//! obstacle and from the receding-horizon mission.
 
 use super::{plan_mission, Mission, MissionResult, MissionStatus, WindowOutcome, WindowReport};
 use crate::bezier::{QuadBezier, Vec2};
+use crate::guidance::{Circle, GuideMap};
 use crate::horizon::{timed_segments, StartKind};
 use crate::objectives::Objective;
 use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
@@ -10,43 +12,85 @@ use crate::{Obstacle, PlanError};
 use std::time::Instant;
 
 /// Optimises the whole mission at once with every obstacle known (the
-/// paper's sec. III.D comparison). It starts from the receding-horizon
-/// mission and tries its segment count n, one fewer, and two fewer for the
-/// time objective or one more for the others; the best exact objective
-/// among feasible results wins, the receding-horizon chain when none is.
+/// paper's sec. III.D comparison). It starts from two paths, each solved at
+/// its own segment count n, one fewer, and two fewer for the time objective
+/// or one more for the others: the shortest path around every static
+/// obstacle, steered into a chain, and the receding-horizon mission when it
+/// arrives. So it does not depend on the receding run succeeding. The best
+/// exact objective among feasible results wins; the receding-horizon chain
+/// itself when none is feasible and it arrived.
 pub fn plan_full_knowledge(
     mission: &Mission,
     deadline: Option<Instant>,
 ) -> Result<MissionResult, PlanError> {
     let began = Instant::now();
+    mission.validate()?;
+    let inflated = mission.inflated_obstacles();
+    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated).into_iter().collect();
     let receding = plan_mission(mission, deadline)?;
-    if !receding.reached_goal() {
-        return Ok(MissionResult {
+    let rh_curves: Vec<QuadBezier> = receding.segments.iter().map(|s| s.curve).collect();
+    if receding.reached_goal() {
+        starts.push(rh_curves.clone());
+    }
+    let best = best_whole_chain(mission, &inflated, &starts, deadline);
+    match best {
+        Some((curves, stats)) => Ok(whole_mission(mission, &curves, stats, inflated.len(), began)),
+        // The receding-horizon mission is itself a feasible full plan.
+        None if receding.reached_goal() => Ok(whole_mission(
+            mission,
+            &rh_curves,
+            ScpStats::default(),
+            inflated.len(),
+            began,
+        )),
+        None => Ok(MissionResult {
             reason: Some(format!(
-                "full knowledge starts from the receding-horizon mission, which did not arrive: {}",
+                "no whole-mission chain from the shortest path converged, and the receding-horizon mission did not arrive: {}",
                 receding.reason.clone().unwrap_or_default()
             )),
             wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
             ..receding
-        });
+        }),
     }
-    let inflated = mission.inflated_obstacles();
-    let rh_curves: Vec<QuadBezier> = receding.segments.iter().map(|s| s.curve).collect();
-    let (curves, stats) = match best_whole_chain(mission, &inflated, &rh_curves, deadline) {
-        Some(best) => best,
-        // The receding-horizon mission is itself a feasible full plan.
-        None => (rh_curves, ScpStats::default()),
-    };
-    Ok(whole_mission(
-        mission,
-        &curves,
-        stats,
-        inflated.len(),
-        began,
-    ))
 }
 
-/// The segment counts tried from the receding-horizon mission's n.
+/// The shortest path around every static obstacle (grown by 1 m, so that
+/// the guess keeps off them), as straight segments of about ℓ_max·0.8
+/// steered along it: a guess whose points the SCP makes C1. `None` when no
+/// way round exists or it does not reach the goal within a generous count.
+fn guide_path(mission: &Mission, inflated: &[Obstacle]) -> Option<Vec<QuadBezier>> {
+    let circles: Vec<Circle> = inflated
+        .iter()
+        .filter(|o| o.is_static())
+        .map(|o| Circle {
+            center: o.center,
+            radius: o.radius + 1.0,
+        })
+        .collect();
+    let guide = GuideMap::new(mission.goal, circles);
+    let limits = &mission.config.limits;
+    let step = 0.5 * (limits.min_length + limits.max_length);
+    let mut points = vec![mission.start];
+    for _ in 0..mission.step_budget() {
+        let x = *points.last()?;
+        let left = (mission.goal - x).norm();
+        if left <= step {
+            points.push(mission.goal);
+            return Some(
+                points
+                    .windows(2)
+                    .map(|w| QuadBezier::new(w[0], 0.5 * (w[0] + w[1]), w[1]))
+                    .collect(),
+            );
+        }
+        let aim = guide.aim(x, step, 0.5)?;
+        let toward = aim - x;
+        points.push(x + toward * (step / toward.norm().max(1e-9)));
+    }
+    None
+}
+
+/// The segment counts tried from a start of n segments.
 fn segment_counts(objective: Objective, n: usize) -> Vec<usize> {
     if objective == Objective::Time {
         vec![n, n.saturating_sub(1), n.saturating_sub(2)]
@@ -55,40 +99,44 @@ fn segment_counts(objective: Objective, n: usize) -> Vec<usize> {
     }
 }
 
-/// The feasible chain of least exact objective over the segment counts
-/// tried, each solved from the receding-horizon chain `rh_curves`.
+/// The feasible chain of least exact objective over the starts and the
+/// segment counts tried from each.
 fn best_whole_chain(
     mission: &Mission,
     inflated: &[Obstacle],
-    rh_curves: &[QuadBezier],
+    starts: &[Vec<QuadBezier>],
     deadline: Option<Instant>,
 ) -> Option<(Vec<QuadBezier>, ScpStats)> {
     let config = &mission.config;
-    let short_last = rh_curves
-        .last()
-        .is_some_and(|c| c.arc_length() < config.limits.min_length);
-    let n = rh_curves.len();
     let settings = ScpSettings {
         max_iterations: 200,
         ..config.scp
     };
     let mut best: Option<(f64, Vec<QuadBezier>, ScpStats)> = None;
-    for count in segment_counts(config.objective, n)
-        .into_iter()
-        .filter(|&c| c >= 1)
-    {
-        if deadline.is_some_and(|d| Instant::now() >= d) {
-            break;
-        }
-        let problem = whole_problem(mission, inflated, count, short_last, settings);
-        let z0 = if count == n {
-            problem.decision_vector(rh_curves)
-        } else {
-            resampled_guess(&problem, rh_curves, count)
-        };
-        let outcome = Solver::new(&problem).run(z0, deadline);
-        if outcome.verdict.is_feasible() && best.as_ref().is_none_or(|b| outcome.objective < b.0) {
-            best = Some((outcome.objective, outcome.curves, outcome.stats));
+    for start in starts {
+        let short_last = start
+            .last()
+            .is_some_and(|c| c.arc_length() < config.limits.min_length);
+        let n = start.len();
+        for count in segment_counts(config.objective, n)
+            .into_iter()
+            .filter(|&c| c >= 1)
+        {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                break;
+            }
+            let problem = whole_problem(mission, inflated, count, short_last, settings);
+            let z0 = if count == n {
+                problem.decision_vector(start)
+            } else {
+                resampled_guess(&problem, start, count)
+            };
+            let outcome = Solver::new(&problem).run(z0, deadline);
+            if outcome.verdict.is_feasible()
+                && best.as_ref().is_none_or(|b| outcome.objective < b.0)
+            {
+                best = Some((outcome.objective, outcome.curves, outcome.stats));
+            }
         }
     }
     best.map(|(_, curves, stats)| (curves, stats))

@@ -244,9 +244,20 @@ pub fn plan_mission(
     mission: &Mission,
     deadline: Option<Instant>,
 ) -> Result<MissionResult, PlanError> {
+    plan_mission_with_failures(mission, deadline, &|_| false)
+}
+
+/// `plan_mission`, with window `i` treated as having found no plan whenever
+/// `fails(i)`: a fault-injection drill of the fallback (fly on the
+/// commitment, then hold), which must never end without a safe command.
+pub fn plan_mission_with_failures(
+    mission: &Mission,
+    deadline: Option<Instant>,
+    fails: &dyn Fn(usize) -> bool,
+) -> Result<MissionResult, PlanError> {
     let began = Instant::now();
     mission.validate()?;
-    let mut run = MissionRun::new(mission, deadline);
+    let mut run = MissionRun::new(mission, deadline, fails);
     let budget = mission.step_budget();
     for index in 0..budget {
         if let Some(ending) = run.step(index)? {

@@ -166,11 +166,17 @@ pub(super) struct MissionRun<'m> {
     /// What the aircraft is committed to, its first segment the one flown
     /// last.
     previous: Option<Committed>,
+    /// Windows to treat as failed (fault injection).
+    fails: &'m dyn Fn(usize) -> bool,
 }
 
 impl<'m> MissionRun<'m> {
     /// At the mission's start, nothing flown or seen.
-    pub fn new(mission: &'m Mission, deadline: Option<Instant>) -> Self {
+    pub fn new(
+        mission: &'m Mission,
+        deadline: Option<Instant>,
+        fails: &'m dyn Fn(usize) -> bool,
+    ) -> Self {
         MissionRun {
             mission,
             deadline,
@@ -184,6 +190,7 @@ impl<'m> MissionRun<'m> {
             flown: Vec::new(),
             windows: Vec::new(),
             previous: None,
+            fails,
         }
     }
 
@@ -201,7 +208,11 @@ impl<'m> MissionRun<'m> {
             self.stuck
                 .map_grew(self.memory.distance_to_go(self.state.position));
         }
-        let attempt = self.attempt();
+        let attempt = if (self.fails)(index) {
+            self.injected_failure()
+        } else {
+            self.attempt()
+        };
         let (segment, arrived) = match self.take(index, attempt, t_window)? {
             Next::Fly { segment, arrived } => (segment, arrived),
             Next::End(ending) => return Ok(Some(ending)),
@@ -264,6 +275,17 @@ impl<'m> MissionRun<'m> {
             planned: planned.map_err(|failure| failure.error),
             fallback,
             spent,
+        }
+    }
+
+    /// A window told to fail: no plan, only the commitment to fly on.
+    fn injected_failure(&self) -> Attempt {
+        Attempt {
+            planned: Err(PlanError::Infeasible {
+                reason: "failure injected".into(),
+            }),
+            fallback: self.fly_on(),
+            spent: Effort::default(),
         }
     }
 

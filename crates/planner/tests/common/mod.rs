@@ -1,7 +1,7 @@
 //! An independent dense verifier for the tests. It shares no code with the
 //! planner's constraints or its exact check: positions, tangents and
-//! curvature come from the Bernstein form evaluated here, at 400 samples per
-//! segment, and static clearance from a fine golden-section refinement.
+//! curvature (and instantaneous speed, when the limits bound it) come from
+//! the Bernstein form evaluated here, at 400 samples per segment, and static clearance from a fine golden-section refinement.
 
 #![allow(dead_code)]
 
@@ -61,9 +61,12 @@ pub fn verify(
             len += norm([q[0] - prev[0], q[1] - prev[1]]);
             prev = q;
         }
+        let (mut vmin, mut vmax) = (f64::INFINITY, 0.0f64);
         for k in 0..=SAMPLES {
             let t = k as f64 / SAMPLES as f64;
             let d1 = tangent(&p, t);
+            vmin = vmin.min(norm(d1) / dt);
+            vmax = vmax.max(norm(d1) / dt);
             let d2 = [
                 2.0 * (p[2][0] - 2.0 * p[1][0] + p[0][0]),
                 2.0 * (p[2][1] - 2.0 * p[1][1] + p[0][1]),
@@ -88,6 +91,15 @@ pub fn verify(
                 "segment {i}: length {len:.6} > {}",
                 limits.max_length
             ));
+        }
+        if limits.instantaneous_speed_limits {
+            let (lo, hi) = (limits.min_length / dt, limits.max_length / dt);
+            if vmax > hi * (1.0 + 1e-6) {
+                violations.push(format!("segment {i}: speed {vmax:.4} > {hi}"));
+            }
+            if vmin < lo * (1.0 - 1e-6) && !(allow_short_last && last) {
+                violations.push(format!("segment {i}: speed {vmin:.4} < {lo}"));
+            }
         }
         if kmax * limits.min_turn_radius > 1.0 + 1e-6 {
             violations.push(format!(
