@@ -181,16 +181,25 @@ def scenario(
     doc["start_policy"] = policy
     doc["segments_per_window"] = m
     # "<mode>+hold" / "<mode>+notail": that guidance with the room-to-hold
-    # preference on, or without the viability tail (study 8).
+    # preference on, or without the viability tail (study 8). "<mode>+paper_model":
+    # the paper's flight model, for the reproductions (Table 1, the SLSQP
+    # comparison): mean speeds bounded per segment, no backup.
     mode, _, extra = guidance.partition("+")
     doc["guidance"] = mode
     if extra == "hold":
         doc["room_to_hold"] = True
     elif extra == "notail":
         doc["viability_tail"] = 0
+    elif extra == PAPER_MODEL:
+        doc["limits"] = {**doc["limits"], "instantaneous_speed_limits": False}
+        doc["backup"] = False
     elif extra:
         raise ValueError(guidance)
     return doc
+
+
+#: The guidance suffix of the paper-reproduction runs (see `scenario`).
+PAPER_MODEL = "paper_model"
 
 
 @dataclass
@@ -440,6 +449,10 @@ def _seg_len(cp: list[list[float]]) -> float:
     return float(arc_length(np.asarray([cp], float))[0])
 
 
+#: Our planner as the paper-reproduction rows run it: default guidance, the paper's model.
+PAPER_MODEL_GUIDANCE = f"{DEFAULT_GUIDANCE}+{PAPER_MODEL}"
+
+
 def study_slsqp(run: Runner, cfg: Config, progress: Progress | None = None) -> dict[str, Any]:
     seeds = _fields(cfg.slsqp_fields)
     rows: list[dict[str, Any]] = []
@@ -449,7 +462,7 @@ def study_slsqp(run: Runner, cfg: Config, progress: Progress | None = None) -> d
         variants.append(("SLSQP, 3 + 8 fanned starts", 8, _fields(cfg.slsqp_rescued_fields)))
     ours_by_label: dict[str, float | None] = {}
     for pol in POLICIES:
-        ms = [run.mission("paper", s, "length", pol) for s in seeds]
+        ms = [run.mission("paper", s, "length", pol, guidance=PAPER_MODEL_GUIDANCE) for s in seeds]
         row = _success_row("ours", "paper", "length", pol, 3, ms)
         rows.append(
             {
@@ -581,7 +594,7 @@ def study_tables(run: Runner, cfg: Config) -> dict[str, Any]:
     t1 = []
     for variant, seed in (("paper", 0), ("code", 1)):
         for obj in cfg.table1_objectives:
-            x = run.mission("figure10", seed, obj, "paper")
+            x = run.mission("figure10", seed, obj, "paper", guidance=PAPER_MODEL_GUIDANCE)
             t1.append(_table_row(x, f"figure10-{variant}", obj, PAPER_TABLE1[obj]))
     t2 = []
     for pol in POLICIES:
@@ -852,10 +865,14 @@ def planned_units(cfg: Config) -> int:
                 keys.update((kind, s, obj, pol, 3, False) for s in _fields(n))
     for pol in POLICIES:
         keys.update(("paper", s, "length", pol, 4, False) for s in _fields(cfg.m4_fields))
-        keys.update(("paper", s, "length", pol, 3, False) for s in _fields(cfg.slsqp_fields))
+        keys.update(
+            ("paper", s, "length", pol, 3, False, PAPER_MODEL_GUIDANCE) for s in _fields(cfg.slsqp_fields)
+        )
         keys.update(("paper", 1, o, pol, 3, False) for o in cfg.objectives)
     for seed in (0, 1):
-        keys.update(("figure10", seed, o, "paper", 3, False) for o in cfg.table1_objectives)
+        keys.update(
+            ("figure10", seed, o, "paper", 3, False, PAPER_MODEL_GUIDANCE) for o in cfg.table1_objectives
+        )
     for o in cfg.fk_objectives:
         keys.add(("paper", 1, o, "paper", 3, True))
         for s in _fields(cfg.fk_fields):
