@@ -46,6 +46,9 @@ fn paper_method(s: &Scenario) -> Scenario {
     s.start_policy = StartPolicy::Paper;
     s.guidance = Guidance::Paper;
     s.viability_tail = 0;
+    // The paper's flight model: mean speeds per segment, no backup.
+    s.limits.instantaneous_speed_limits = false;
+    s.backup = false;
     s
 }
 
