@@ -589,6 +589,10 @@ pub struct MetricsDoc {
     /// Least exact clearance to the obstacles' own radii (no safety margin),
     /// m; negative would mean contact; null when there are no obstacles.
     pub min_clearance: f64,
+    /// Least instantaneous speed anywhere on the path, m/s; null with no path.
+    pub min_speed: f64,
+    /// Greatest instantaneous speed anywhere on the path, m/s.
+    pub max_speed: f64,
     /// Segments flown.
     pub segments: usize,
 }
@@ -670,6 +674,8 @@ impl MissionResponseDoc {
                 time: r.metrics.time,
                 energy: r.metrics.energy,
                 min_clearance: r.metrics.min_clearance,
+                min_speed: r.metrics.min_speed,
+                max_speed: r.metrics.max_speed,
                 segments: r.metrics.segments,
             },
             wall_time_ms: r.wall_time_ms,

@@ -125,6 +125,11 @@ pub struct MissionMetrics {
     pub energy: f64,
     /// Exact least clearance to every obstacle of the mission, m.
     pub min_clearance: f64,
+    /// Least instantaneous speed |B'(t)|/Δt anywhere on the path, m/s
+    /// (an arriving short last segment may dip below V_min).
+    pub min_speed: f64,
+    /// Greatest instantaneous speed anywhere on the path, m/s.
+    pub max_speed: f64,
     /// Segments flown.
     pub segments: usize,
 }
@@ -232,6 +237,14 @@ impl Mission {
                 .map(|c| segment_energy(&self.config.aircraft, c, dt))
                 .sum(),
             min_clearance: verdict.min_clearance + self.config.safety_margin,
+            min_speed: curves
+                .iter()
+                .map(|c| c.derivative(c.slowest_parameter()).norm() / dt)
+                .fold(f64::INFINITY, f64::min),
+            max_speed: curves
+                .iter()
+                .map(|c| c.derivative(0.0).norm().max(c.derivative(1.0).norm()) / dt)
+                .fold(0.0, f64::max),
             segments: segments.len(),
         }
     }
