@@ -228,9 +228,14 @@ impl<'m> MissionRun<'m> {
             .stuck
             .after_segment(&mut self.memory, self.state.position);
         // Given up, the aircraft keeps to its commitment: it holds.
+        let backup = self.mission.config.backup;
         Ok(stuck.map(|reason| Ending {
             status: MissionStatus::Holding,
-            reason: Some(reason),
+            reason: Some(if backup {
+                reason
+            } else {
+                format!("{reason}; backups are off, so no holding pattern was verified")
+            }),
         }))
     }
 
