@@ -30,7 +30,7 @@ class Limits:
     min_length: float = 10.0
     max_length: float = 15.0
     min_turn_radius: float = 5.0
-    instantaneous_speed_limits: bool = False
+    instantaneous_speed_limits: bool = True
 
 
 @dataclass(frozen=True)
@@ -85,6 +85,11 @@ def _obstacles(value: Any, kind: str) -> list[Any]:
     return list(value)
 
 
+def _segments(value: Iterable[Any] | np.ndarray) -> list[Any]:
+    """Segment documents as they are, or control points (an (n, 3, 2) array) as documents."""
+    return [s if isinstance(s, Mapping) else {"control_points": s} for s in value]
+
+
 def defaults() -> dict[str, Any]:
     """The planner's defaults (limits, aircraft, window size): one source."""
     return _core.defaults()
@@ -119,7 +124,10 @@ def plan_window(
     guidance: str | None = None,
     room_to_hold: bool | None = None,
     viability_tail: int | None = None,
+    backup: bool | None = None,
+    hold_horizon: float | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
+    warm_start_backup: Iterable[Any] | np.ndarray | None = None,
     time_budget_ms: float | None = None,
     planner: Planner | None = None,
 ) -> WindowResult:
@@ -139,7 +147,16 @@ def plan_window(
     the window must also find flyable after the planned ones, against the
     obstacles in view, so that it does not end where no next window can go
     on; they come back in ``to_dict()["tail"]`` (empty when it is 0 or the
-    plan arrives) and are never flown. ``None`` takes the planner's default.
+    plan arrives) and are never flown. ``backup``: every receding plan ends
+    in a verified way to hold (``result.backup``: it branches off after
+    ``result.backup_follows`` segments and ends in a closed lap of
+    ``result.backup_lap`` segments); ``False`` is the paper's method.
+    ``hold_horizon``: how long (s) the backup must stay clear of the moving
+    obstacles known. ``warm_start``: the previous answer's
+    ``segments[1:backup_follows]`` (or ``control_points``); with
+    ``warm_start_backup``, its ``backup.segments``, a window that finds no
+    new plan answers ``status == "continue"`` with those two when they still
+    verify from ``state``. ``None`` takes the planner's default.
     ``planner``: the handle whose guide cache the window uses (a service
     owns one; default: this module's).
     """
@@ -167,8 +184,14 @@ def plan_window(
         doc["room_to_hold"] = room_to_hold
     if viability_tail is not None:
         doc["viability_tail"] = viability_tail
+    if backup is not None:
+        doc["backup"] = backup
+    if hold_horizon is not None:
+        doc["hold_horizon"] = hold_horizon
     if warm_start is not None:
-        doc["warm_start"] = [s if isinstance(s, Mapping) else {"control_points": s} for s in warm_start]
+        doc["warm_start"] = _segments(warm_start)
+    if warm_start_backup is not None:
+        doc["warm_start_backup"] = _segments(warm_start_backup)
     if time_budget_ms is not None:
         doc["time_budget_ms"] = time_budget_ms
     return (planner or _DEFAULT_PLANNER).plan_window(doc)

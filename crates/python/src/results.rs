@@ -1,6 +1,8 @@
 //! The planning answers as Python classes: the answer document behind
 //! typed getters, the control points and samples as numpy arrays, and the
-//! sampling done here in Rust.
+//! sampling done here in Rust. An answer's `backup` (the verified way to
+//! hold it ends in) is a `PlannedPath` of its own, with the same getters
+//! and sampling as the path it follows.
 
 use crate::convert::to_python;
 use crate::errors;
@@ -148,31 +150,68 @@ impl PlannedPath {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.chain.sample(py, rate_hz, max_samples)
     }
+    fn __repr__(&self) -> String {
+        format!(
+            "PlannedPath(segments={}, reached_goal={})",
+            self.docs.len(),
+            py_bool(self.reached_goal)
+        )
+    }
 }
 
-/// One window: ``segments`` (the first is flown, the rest look ahead).
+/// A backup as a path of its own: never at the goal (it holds instead).
+fn backup_path(py: Python<'_>, docs: &[SegmentDoc]) -> PyResult<Py<PlannedPath>> {
+    Py::new(py, PlannedPath::new(docs, false))
+}
+
+/// One window: ``segments`` (the first is flown, the rest look ahead) and
+/// the ``backup`` they branch into.
 #[pyclass(extends = PlannedPath, frozen, module = "uavplan._core")]
 pub struct WindowResult {
     doc: WindowResponseDoc,
+    backup: Py<PlannedPath>,
 }
 
 impl WindowResult {
     /// The answer as a Python object.
     pub fn into_py(py: Python<'_>, doc: WindowResponseDoc) -> PyResult<Py<WindowResult>> {
         let base = PlannedPath::new(&doc.segments, doc.reached_goal);
+        let backup = backup_path(py, &doc.backup)?;
         Py::new(
             py,
-            PyClassInitializer::from(base).add_subclass(WindowResult { doc }),
+            PyClassInitializer::from(base).add_subclass(WindowResult { doc, backup }),
         )
     }
 }
 
 #[pymethods]
 impl WindowResult {
-    /// ``"ok"``, or ``"deadline"`` when the time budget cut the search short.
+    /// ``"ok"``; ``"deadline"`` when the time budget cut the search short;
+    /// ``"continue"`` when no new plan was found and the request's
+    /// ``warm_start`` and ``warm_start_backup`` still verify: they are the
+    /// answer's ``segments`` and ``backup``, to fly on.
     #[getter]
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         field(py, &self.doc.status)
+    }
+    /// The verified way to hold, as a path: it branches off after the
+    /// first ``backup_follows`` segments and ends in ``backup_lap``
+    /// segments of a closed holding pattern that repeats. Empty when the
+    /// plan reaches the goal or backups are off. Send its ``segments``
+    /// back as the next window's ``warm_start_backup``.
+    #[getter]
+    fn backup(&self, py: Python<'_>) -> Py<PlannedPath> {
+        self.backup.clone_ref(py)
+    }
+    /// Segments of ``segments`` the backup follows (0 without one).
+    #[getter]
+    fn backup_follows(&self) -> usize {
+        self.doc.backup_follows
+    }
+    /// Segments in the backup's closed lap (0 without one).
+    #[getter]
+    fn backup_lap(&self) -> usize {
+        self.doc.backup_lap
     }
     /// Segments to fly before planning again.
     #[getter]
@@ -205,39 +244,58 @@ impl WindowResult {
     }
     fn __repr__(&self) -> String {
         format!(
-            "WindowResult(status='{}', segments={}, reached_goal={}, objective={:.4})",
+            "WindowResult(status='{}', segments={}, backup={}, reached_goal={}, objective={:.4})",
             wire_name(&self.doc.status),
             self.doc.segments.len(),
+            self.doc.backup.len(),
             py_bool(self.doc.reached_goal),
             self.doc.objective_value
         )
     }
 }
 
-/// A whole mission: committed ``segments``, per-window stats, metrics.
+/// A whole mission: flown ``segments``, the ``backup`` it is left on,
+/// per-window stats, metrics.
 #[pyclass(extends = PlannedPath, frozen, module = "uavplan._core")]
 pub struct MissionResult {
     doc: MissionResponseDoc,
+    backup: Py<PlannedPath>,
 }
 
 impl MissionResult {
     /// The answer as a Python object.
     pub fn into_py(py: Python<'_>, doc: MissionResponseDoc) -> PyResult<Py<MissionResult>> {
         let base = PlannedPath::new(&doc.segments, doc.reached_goal);
+        let backup = backup_path(py, &doc.backup)?;
         Py::new(
             py,
-            PyClassInitializer::from(base).add_subclass(MissionResult { doc }),
+            PyClassInitializer::from(base).add_subclass(MissionResult { doc, backup }),
         )
     }
 }
 
 #[pymethods]
 impl MissionResult {
-    /// How the mission ended: ``"reached_goal"``, ``"no_feasible_plan"``,
-    /// ``"stuck"``, ``"step_budget_exhausted"`` or ``"deadline"``.
+    /// How the mission ended: ``"reached_goal"``; ``"holding"`` (left on
+    /// its verified backup, no way to the goal known: ``reason`` says
+    /// why); ``"no_safe_plan"`` (a window found no plan and nothing safe
+    /// was left to fly); ``"step_budget_exhausted"``; or ``"deadline"``.
     #[getter]
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         field(py, &self.doc.status)
+    }
+    /// What the aircraft is left committed to after ``segments``, as a
+    /// path: the rest of its last plan and its backup, ending in
+    /// ``backup_lap`` segments of a closed holding pattern that repeats.
+    /// Empty when it arrived.
+    #[getter]
+    fn backup(&self, py: Python<'_>) -> Py<PlannedPath> {
+        self.backup.clone_ref(py)
+    }
+    /// Segments in the closed lap that ends ``backup`` (0 without one).
+    #[getter]
+    fn backup_lap(&self) -> usize {
+        self.doc.backup_lap
     }
     /// Why the mission ended short of the goal (``None`` when it arrived).
     #[getter]
