@@ -5,15 +5,18 @@ come from ``UAVPLAN_*`` environment variables (see :mod:`.settings`).
 
 Answers
 -------
-* ``POST /plan`` → 200 with the core's window document (``status`` "ok" or
+* ``POST /plan`` → 200 with the core's window document (``status`` "ok",
   "deadline" = the time budget cut the multi-start short and this is the best
-  feasible plan found by then). When no plan clears every obstacle within the
-  limits the answer is still 200, with ``status: "infeasible"``, empty
-  ``segments``, ``commit: 0`` and ``reason``. When the time budget runs out
-  before *any* feasible plan is found → 503 with the reason.
+  feasible plan found by then, or "continue" = no new plan, but the request's
+  ``warm_start`` and ``warm_start_backup`` still verify and come back to fly
+  on). Every plan carries its verified ``backup`` (a way to hold). When no plan
+  clears every obstacle within the limits the answer is still 200, with
+  ``status: "infeasible"``, empty ``segments``, ``commit: 0`` and ``reason``.
+  When the time budget runs out before *any* feasible plan is found (and there
+  is nothing to continue on) → 503 with the reason.
 * ``POST /missions`` → 200 with the core's mission document; its ``status`` is
-  "reached_goal", "no_feasible_plan", "stuck", "step_budget_exhausted" or
-  "deadline" (partial mission, ``reason`` says why).
+  "reached_goal", "holding" (left on its verified ``backup``), "no_safe_plan",
+  "step_budget_exhausted" or "deadline" (partial mission, ``reason`` says why).
 * Both take an optional ``samples_hz`` and then add ``samples`` (t, position,
   velocity, heading) of the returned segments: the window's plan (never its
   ``tail``, which is not flown), or the mission's whole committed path. More
@@ -367,6 +370,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     "reason": e.reason,
                     "segments": [],
                     "tail": [],
+                    "backup": [],
+                    "backup_follows": 0,
+                    "backup_lap": 0,
                     "commit": 0,
                     "reached_goal": False,
                     "objective_value": None,
@@ -403,12 +409,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except InfeasibleError as e:
             return PlanJSONResponse(
                 {
-                    "status": "no_feasible_plan",
+                    "status": "no_safe_plan",
                     "reached_goal": False,
                     "reason": e.reason,
                     "mode": req.mode,
                     "objective": req.objective,
                     "segments": [],
+                    "backup": [],
+                    "backup_lap": 0,
                     "windows": [],
                     "metrics": None,
                     "samples": [] if req.samples_hz is not None else None,

@@ -36,6 +36,12 @@ HARD_MAX_OBSTACLES = 100_000
 MAX_SAMPLES = 100_000
 MAX_SEGMENTS: int = int(DEFAULTS["max_segments_per_window"])
 MAX_VIABILITY_TAIL: int = int(DEFAULTS["max_viability_tail"])
+_BOUNDS: dict[str, Any] = {b["field"]: b for b in DEFAULTS["bounds"]}
+#: Longest ``hold_horizon`` accepted, s (the core's bound: every lap in it is checked).
+MAX_HOLD_HORIZON: float = float(_BOUNDS["hold_horizon"]["max"])
+#: Most segments a ``warm_start_backup`` may hold: a backup is a transition and laps covering
+#: ``hold_horizon``, so its length grows as ``segment_time`` shrinks; the body cap bounds it too.
+MAX_BACKUP_SEGMENTS = HARD_MAX_OBSTACLES
 
 Objective = Literal["length", "time", "energy"]
 StartPolicy = Literal["paper", "first_feasible"]
@@ -58,6 +64,7 @@ NonNegLength = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le
 Time = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-COORD_BOUND, le=COORD_BOUND)]
 SegmentTime = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=MIN_SEGMENT_TIME, le=COORD_BOUND)]
 Fraction = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)]
+HoldHorizon = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=MAX_HOLD_HORIZON)]
 Count = Annotated[int, Field(strict=True)]
 
 
@@ -124,12 +131,17 @@ class State(Strict):
 
 
 class WarmSegment(BaseModel):
+    """A segment sent back (``warm_start``, ``warm_start_backup``): an answer's segment document as it
+    came; only ``control_points`` and ``start_time`` are read."""
+
     model_config = ConfigDict(extra="forbid")
     control_points: tuple[Point, Point, Point]
     start_time: Time | None = None
     end_time: Time | None = None
     length: NonNegLength | None = None
     speed: NonNegLength | None = None
+    min_speed: NonNegLength | None = None
+    max_speed: NonNegLength | None = None
 
 
 BudgetMs = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=3_600_000)]
@@ -156,7 +168,9 @@ class PlanRequest(Strict):
     limits: Limits = Field(default_factory=Limits)
     segments: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
     field_of_view: PositiveLength | None = Field(
-        default=None, description="m; default: segments x max_length"
+        default=None,
+        description="m; default: segments x max_length, plus the smallest holding pattern's diameter "
+        "when backup is on (a backup must lie in the space seen)",
     )
     aircraft: Aircraft = Field(default_factory=Aircraft)
     safety_margin: NonNegLength = DEFAULTS["safety_margin"]
@@ -176,10 +190,26 @@ class PlanRequest(Strict):
         description="unscored segments each window must also find flyable after the planned ones "
         "(against the obstacles in view), so that it does not end where no next window can go on",
     )
+    backup: StrictBool = Field(
+        default=DEFAULTS["backup"],
+        description="every plan ends in a verified backup (a way to hold inside the space seen); "
+        "false is the paper's method",
+    )
+    hold_horizon: HoldHorizon = Field(
+        default=DEFAULTS["hold_horizon"],
+        description="s the backup must stay clear of the moving obstacles known (at least one lap)",
+    )
     warm_start: list[WarmSegment] | None = Field(
         default=None,
         max_length=MAX_SEGMENTS + MAX_VIABILITY_TAIL,
-        description="the previous window's segments[1:], then its tail",
+        description="the previous window's segments[1:] (then its tail) as the starting guess; to "
+        "continue on the previous backup, segments[1:backup_follows] without the tail",
+    )
+    warm_start_backup: list[WarmSegment] | None = Field(
+        default=None,
+        max_length=MAX_BACKUP_SEGMENTS,
+        description="the previous window's backup: when no new plan is found and warm_start followed by "
+        'it still verifies from state, the answer is status "continue" with them',
     )
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
@@ -217,7 +247,10 @@ class PlanRequest(Strict):
             "guidance": d["guidance"],
             "room_to_hold": d["room_to_hold"],
             "viability_tail": d["viability_tail"],
+            "backup": d["backup"],
+            "hold_horizon": d["hold_horizon"],
             "warm_start": d.get("warm_start"),
+            "warm_start_backup": d.get("warm_start_backup"),
         }
 
 
@@ -240,6 +273,8 @@ class Scenario(Strict):
     guidance: GuidanceMode = DEFAULTS["guidance"]
     room_to_hold: StrictBool = DEFAULTS["room_to_hold"]
     viability_tail: Count = Field(default=DEFAULTS["viability_tail"], ge=0, le=MAX_VIABILITY_TAIL)
+    backup: StrictBool = DEFAULTS["backup"]
+    hold_horizon: HoldHorizon = DEFAULTS["hold_horizon"]
     max_steps: Count | None = Field(default=None, ge=1, le=100_000)
 
     @field_validator("start_velocity")
@@ -301,7 +336,9 @@ class SegmentOut(Open):
     start_time: Num
     end_time: Num
     length: Num
-    speed: Num
+    speed: Num = Field(description="mean speed, length over duration, m/s")
+    min_speed: Num = Field(default=None, description="least instantaneous speed along it, m/s")
+    max_speed: Num = Field(default=None, description="greatest instantaneous speed along it, m/s")
 
 
 class WindowStats(Open):
@@ -321,11 +358,12 @@ class Sample(BaseModel):
 
 
 class PlanResponse(Open):
-    """``status`` is "ok", "deadline" (budget cut the multi-start short; best plan so far) or
-    "infeasible" (no plan clears every obstacle within the limits: ``segments`` is empty,
-    ``commit`` 0 and ``reason`` says why)."""
+    """``status`` is "ok", "deadline" (budget cut the multi-start short; best plan so far),
+    "continue" (no new plan; the request's warm_start and warm_start_backup still verify and are
+    returned as ``segments`` and ``backup``) or "infeasible" (no plan clears every obstacle within the
+    limits: ``segments`` is empty, ``commit`` 0 and ``reason`` says why)."""
 
-    status: Literal["ok", "deadline", "infeasible"]
+    status: Literal["ok", "deadline", "continue", "infeasible"]
     segments: list[SegmentOut]
     tail: list[SegmentOut] = Field(
         default_factory=list,
@@ -335,6 +373,16 @@ class PlanResponse(Open):
             "arrives. Send them back after segments[1:] as the next warm start"
         ),
     )
+    backup: list[SegmentOut] = Field(
+        default_factory=list,
+        description=(
+            "the verified way to hold: it branches off after the first backup_follows segments and ends "
+            "in backup_lap segments of a closed holding pattern that repeats; empty when the plan reaches "
+            "the goal or backup is off. Send it back as the next window's warm_start_backup"
+        ),
+    )
+    backup_follows: int = Field(default=0, description="segments of segments the backup follows")
+    backup_lap: int = Field(default=0, description="segments in the backup's closed lap")
     commit: int
     reached_goal: bool
     room_to_hold: bool | None = Field(
@@ -371,7 +419,11 @@ class MissionMetrics(Open):
 
 
 class MissionResponse(Open):
-    status: Literal["reached_goal", "no_feasible_plan", "stuck", "step_budget_exhausted", "deadline"]
+    """``status`` is "reached_goal", "holding" (left on its verified backup with no way to the goal
+    known; ``reason`` says why), "no_safe_plan" (a window found no plan and nothing safe was left to
+    fly), "step_budget_exhausted" or "deadline"."""
+
+    status: Literal["reached_goal", "holding", "no_safe_plan", "step_budget_exhausted", "deadline"]
     reached_goal: bool
     reason: str | None
     mode: Literal["receding_horizon", "full_knowledge"]
@@ -379,7 +431,17 @@ class MissionResponse(Open):
         default=0, description="corridors the stuck detector gave up (shortest_path guidance)"
     )
     segments: list[SegmentOut]
-    windows: list[dict[str, Any]]
+    backup: list[SegmentOut] = Field(
+        default_factory=list,
+        description=(
+            "what the aircraft is left committed to after segments: the rest of its last plan and its "
+            "backup, ending in backup_lap segments of a closed holding pattern; empty when it arrived"
+        ),
+    )
+    backup_lap: int = Field(default=0, description="segments in the closed lap that ends backup")
+    windows: list[dict[str, Any]] = Field(
+        description="one per window; outcome planned, flew_previous_plan, held or failed"
+    )
     metrics: MissionMetrics | None
     samples: list[Sample] | None = None
 
