@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import sys
 from pathlib import Path
@@ -67,21 +66,14 @@ def _pct(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, round(q * (len(s) - 1))))]
 
 
-def peak_speed(segments: list[dict[str, Any]]) -> float | None:
-    """The fastest instant of the path, m/s. |B'(t)| is the norm of an affine function of t, so
-    its maximum is at an end: twice the longer leg over the segment's duration. Shown beside the
-    energy because the paper's efficiency model makes a brief peak very expensive."""
-    peaks = [
-        2.0
-        * max(
-            math.dist(s["control_points"][0], s["control_points"][1]),
-            math.dist(s["control_points"][1], s["control_points"][2]),
-        )
-        / (s["end_time"] - s["start_time"])
-        for s in segments
-        if s["end_time"] > s["start_time"]
-    ]
-    return max(peaks) if peaks else None
+def speed_range(segments: list[dict[str, Any]]) -> tuple[float | None, float | None]:
+    """The least and the greatest instantaneous speed of the path flown, m/s, from its segments'
+    ``min_speed`` and ``max_speed``. Shown beside the energy because the paper's efficiency model
+    makes a brief peak very expensive, and because with ``instantaneous_speed_limits`` both must
+    stay within [min_length, max_length] / segment_time."""
+    lows = [float(s["min_speed"]) for s in segments if s.get("min_speed") is not None]
+    highs = [float(s["max_speed"]) for s in segments if s.get("max_speed") is not None]
+    return (min(lows) if lows else None, max(highs) if highs else None)
 
 
 def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
@@ -91,6 +83,8 @@ def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     def f(x: Any, digits: int) -> str:
         return "-" if x is None else f"{float(x):.{digits}f}"
 
+    backup = result.get("backup") or []
+    low, peak = speed_range(result.get("segments", []))
     return [
         ("scenario", str(result.get("name", "-"))),
         ("mode", str(result.get("mode", "-"))),
@@ -98,10 +92,12 @@ def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
         ("status", str(result.get("status"))),
         ("reason", str(result.get("reason") or "-")),
         ("segments", str(m.get("segments", len(result.get("segments", []))))),
+        ("left on backup", f"{len(backup)} segments, closed lap of {result.get('backup_lap', 0)}" if backup else "-"),
         ("length m", f(m.get("length"), 2)),
         ("time s", f(m.get("time"), 2)),
         ("energy J", f(m.get("energy"), 1)),
-        ("peak speed m/s", f(peak_speed(result.get("segments", [])), 2)),
+        ("min speed m/s", f(low, 2)),
+        ("peak speed m/s", f(peak, 2)),
         ("min clearance m", f(m.get("min_clearance"), 3)),
         ("windows", str(len(ms))),
         ("median window ms", f(statistics.median(ms), 2) if ms else "-"),
