@@ -15,7 +15,15 @@ checks a committed path against a scenario document in continuous time:
   max_length]``;
 * C0/C1 continuity between segments, the start point (and start velocity when
   the scenario gives one), contiguous segment times and the arrival error at
-  the goal.
+  the goal;
+* on request, the instantaneous speed ``|B'(t)| / T`` of every segment against
+  ``[min_length, max_length] / segment_time`` (exact: ``|B'|`` is the norm of
+  an affine function of ``t``), and that the whole path stays inside a disk
+  (the sensed space of a backup), by the exact farthest point of each segment.
+
+It also gives the smallest closed holding pattern the limits admit, from its
+geometry alone (:func:`smallest_holding_pattern`), and so the planner's
+documented default field of view (:func:`default_field_of_view`).
 
 Conventions: ``B(t) = (1-t)^2 P0 + 2(1-t)t P1 + t^2 P2`` with ``t`` in
 ``[0, 1]``; segment ``i`` is flown during ``[start_times[i], start_times[i] +
@@ -57,14 +65,18 @@ __all__ = [
     "closest_approach_moving",
     "closest_approach_static",
     "curvature",
+    "default_field_of_view",
     "drag",
     "efficiency",
+    "farthest_from",
     "max_curvature_exact",
     "metrics",
     "mission_arrays",
     "optimal_energy_per_metre",
     "relative_moving_bezier",
     "segment_energy",
+    "smallest_holding_pattern",
+    "speed_range_exact",
     "verify_mission",
     "verify_path",
 ]
@@ -153,6 +165,26 @@ def max_curvature_exact(control_points: Any) -> tuple[np.ndarray, np.ndarray]:
     return k, ts
 
 
+def speed_range_exact(control_points: Any, segment_time: Any = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Exact least and greatest instantaneous speed ``|B'(t)| / T`` of each segment, shape (n,) each.
+
+    ``B'(t) = 2 w(t)`` with ``w`` running straight from ``a`` to ``b``, so the greatest ``|w|`` is
+    at an end and the least is the distance from the origin to the segment ``[a, b]``.
+    """
+    cp = _as_control_points(control_points)
+    tt = np.broadcast_to(np.asarray(segment_time, dtype=float), (len(cp),))
+    a = cp[:, 1] - cp[:, 0]
+    b = cp[:, 2] - cp[:, 1]
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = np.where(dd > 0, -np.einsum("ij,ij->i", a, d) / dd, 0.0)
+    ts = np.clip(ts, 0.0, 1.0)
+    slowest = 2.0 * np.linalg.norm(a + ts[:, None] * d, axis=1) / tt
+    fastest = 2.0 * np.maximum(np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)) / tt
+    return slowest, fastest
+
+
 def arc_length(control_points: Any) -> np.ndarray:
     """Closed-form arc length of each segment, shape (n,).
 
@@ -213,12 +245,13 @@ def _poly_parts(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return q[:, 0], 2.0 * (q[:, 1] - q[:, 0]), q[:, 0] - 2.0 * q[:, 1] + q[:, 2]
 
 
-def _min_norm_bezier(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _min_norm_bezier(q: np.ndarray, largest: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Exact ``min_t |Q(t)|`` over ``[0, 1]`` for quadratic Beziers (N, 3, 2).
 
     Candidates are the end points and the real parts of all roots of the cubic
-    ``d/dt |Q|^2 / 2``, each polished by Newton steps; the smallest value of the
-    quartic over the candidates is returned with its parameter.
+    ``d/dt |Q|^2 / 2``, each polished by Newton steps (toward minima); the
+    smallest value of the quartic over the candidates is returned with its
+    parameter, or with ``largest`` the greatest (``max_t |Q(t)|``).
     """
     q = np.asarray(q, dtype=float).reshape(-1, 3, 2)
     n = len(q)
@@ -259,7 +292,7 @@ def _min_norm_bezier(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cand = np.concatenate([cand, polish], axis=1)
     pts = q0[:, None, :] + q1[:, None, :] * cand[:, :, None] + q2[:, None, :] * cand[:, :, None] ** 2
     d2 = np.einsum("ijk,ijk->ij", pts, pts)
-    k = np.argmin(d2, axis=1)
+    k = np.argmax(d2, axis=1) if largest else np.argmin(d2, axis=1)
     rows = np.arange(n)
     return np.sqrt(d2[rows, k]), cand[rows, k]
 
@@ -269,6 +302,13 @@ def closest_approach_static(control_points: Any, center: Any) -> tuple[np.ndarra
     cp = _as_control_points(control_points)
     c = np.asarray(center, dtype=float).reshape(1, 1, 2)
     return _min_norm_bezier(cp - c)
+
+
+def farthest_from(control_points: Any, center: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Exact maximum distance from each segment to a fixed point, and its ``t``."""
+    cp = _as_control_points(control_points)
+    c = np.asarray(center, dtype=float).reshape(1, 1, 2)
+    return _min_norm_bezier(cp - c, largest=True)
 
 
 def relative_moving_bezier(
@@ -303,6 +343,76 @@ def closest_approach_moving(
     """Exact minimum distance from each segment to a moving point, and its ``t``."""
     rel = relative_moving_bezier(control_points, start_times, segment_times, center, velocity)
     return _min_norm_bezier(rel)
+
+
+# ---------------------------------------------------------------------------
+# Holding patterns
+# ---------------------------------------------------------------------------
+
+
+def _turned(u: np.ndarray, angle: float) -> np.ndarray:
+    c, s_ = math.cos(angle), math.sin(angle)
+    return np.array([c * u[0] - s_ * u[1], s_ * u[0] + c * u[1]])
+
+
+def holding_lap(leg: float, sides: int, start: Any = (0.0, 0.0)) -> np.ndarray:
+    """The closed lap of ``sides`` equal legs of length ``leg``, each turned 2 pi / sides left
+    from the last, from ``start`` heading along +x: control points (sides, 3, 2). With equal
+    durations consecutive segments share a leg (C1), and the displacements sum to zero, so the
+    lap ends where it began with the velocity it began with."""
+    legs = [_turned(np.array([leg, 0.0]), 2.0 * math.pi * k / sides) for k in range(sides + 1)]
+    p0 = np.asarray(start, dtype=float)
+    out = []
+    for a, b in zip(legs[:-1], legs[1:], strict=True):
+        out.append([p0, p0 + a, p0 + a + b])
+        p0 = p0 + a + b
+    return np.array(out)
+
+
+def smallest_holding_pattern(limits: Mapping[str, Any] | None = None) -> tuple[int, float, float] | None:
+    """The closed holding pattern of least extent the limits admit: ``(sides, leg, extent)``,
+    where ``extent`` is how far the lap reaches from its centre (m); ``None`` when none fits.
+
+    For ``N`` legs of length ``L`` turned by ``2h = 2 pi / N`` every segment is the same
+    symmetric curve: its arc length is ``L`` times that of unit legs, its least turn radius
+    ``L cos^2 h / sin h`` (at its middle, where ``|w| = L cos h``), its instantaneous speed runs
+    from ``2 L cos h / T`` to ``2 L / T``. Each limit bounds ``L``; the extent grows with ``L``, so
+    each ``N`` is taken at its least admissible ``L`` and the extent is measured on the lap built
+    here (:func:`farthest_from`), for N from 3 to 24.
+    """
+    lim = dict(DEFAULT_LIMITS)
+    lim.update(limits or {})
+    names = ("segment_time", "min_length", "max_length", "min_turn_radius")
+    t, lo_len, hi_len, r_turn = (float(lim[k]) for k in names)
+    best: tuple[int, float, float] | None = None
+    for n in range(3, 25):
+        h = math.pi / n
+        unit = arc_length(holding_lap(1.0, n)[:1])[0]
+        lo = max(lo_len / unit, r_turn * math.sin(h) / math.cos(h) ** 2)
+        hi = hi_len / unit
+        if lim.get("instantaneous_speed_limits", False):
+            lo = max(lo, (lo_len / t) * t / (2.0 * math.cos(h)))
+            hi = min(hi, (hi_len / t) * t / 2.0)
+        if lo > hi:
+            continue
+        lap = holding_lap(lo, n)
+        centre = lap[:, 0].mean(axis=0)
+        extent = float(farthest_from(lap, centre)[0].max())
+        if best is None or extent < best[2]:
+            best = (n, lo, extent)
+    return best
+
+
+def default_field_of_view(
+    limits: Mapping[str, Any] | None = None, segments: int = 3, backup: bool = True
+) -> float:
+    """The planner's documented default field of view, m: ``segments * max_length`` (the farthest
+    a window's plan reaches), plus, with backups, the diameter of the smallest holding pattern."""
+    lim = dict(DEFAULT_LIMITS)
+    lim.update(limits or {})
+    reach = segments * float(lim["max_length"])
+    pattern = smallest_holding_pattern(lim) if backup else None
+    return reach + (2.0 * pattern[2] if pattern else 0.0)
 
 
 # ---------------------------------------------------------------------------
@@ -464,6 +574,8 @@ class Tolerances:
     start_velocity: float = 1e-6  # m/s
     goal: float = 1e-6  # arrival error |last P2 - goal|
     time: float = 1e-9  # gaps between segment time intervals
+    speed_rel: float = 1e-6  # instantaneous speed within [(1 - rel) v_min, (1 + rel) v_max]
+    sensed: float = 1e-9  # how far a path may reach past the sensed disk, m
 
 
 @dataclass
@@ -495,6 +607,8 @@ class VerificationReport:
     min_speed: float
     max_speed: float
     violations: list[str] = field(default_factory=list)
+    #: How far the path reaches from the centre of ``sensed``, m (None when not asked).
+    farthest_from_sensed_centre: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -543,6 +657,8 @@ def verify_path(
     tolerances: Tolerances | None = None,
     check_goal: bool = True,
     check_start_time: bool = True,
+    check_speeds: bool = False,
+    sensed: tuple[Any, float] | None = None,
 ) -> VerificationReport:
     """Check a path against a scenario (dict) and/or explicit parts.
 
@@ -552,7 +668,10 @@ def verify_path(
     the scenario's) to ``None`` and ``check_goal=False`` to skip the arrival
     check. The clearance is the distance to the obstacle's centre minus its
     radius (negative = penetration); reported clearances and curvatures are
-    the worse of the exact value and the dense samples'.
+    the worse of the exact value and the dense samples'. ``check_speeds`` also
+    bounds every segment's instantaneous speed to ``[min_length, max_length] /
+    segment_time`` (the planner's ``instantaneous_speed_limits``); ``sensed``
+    ``(centre, radius)`` requires the whole path to stay inside that disk.
     """
     tol = tolerances or Tolerances()
     sc = dict(scenario or {})
@@ -709,7 +828,32 @@ def verify_path(
     elif check_goal:
         violations.append("no goal given to check arrival against")
 
+    # --- instantaneous speed, exact and dense ------------------------------
     speeds = np.linalg.norm(_bezier_derivative(cp, ts), axis=-1) / durations[:, None]
+    slowest, fastest = speed_range_exact(cp, durations)
+    slowest = np.minimum(slowest, speeds.min(axis=1))
+    fastest = np.maximum(fastest, speeds.max(axis=1))
+    if check_speeds:
+        v_lo = lo / durations
+        v_hi = hi / durations
+        for i in np.nonzero(slowest < (1.0 - tol.speed_rel) * v_lo)[0]:
+            violations.append(f"segment {i} slows to {slowest[i]:.9g} m/s < {v_lo[i]:g} m/s")
+        for i in np.nonzero(fastest > (1.0 + tol.speed_rel) * v_hi)[0]:
+            violations.append(f"segment {i} speeds up to {fastest[i]:.9g} m/s > {v_hi[i]:g} m/s")
+
+    # --- inside the sensed disk ------------------------------------------------
+    farthest = None
+    if sensed is not None:
+        centre, radius = np.asarray(sensed[0], dtype=float), float(sensed[1])
+        reach, t_far = farthest_from(cp, centre)
+        dense_reach = np.linalg.norm(pts - centre, axis=-1).max(axis=1)
+        reach = np.maximum(reach, dense_reach)
+        farthest = float(reach.max())
+        for i in np.nonzero(reach > radius + tol.sensed)[0]:
+            violations.append(
+                f"segment {i} leaves the sensed disk by {reach[i] - radius:.3e} m (t={t_far[i]:.4f})"
+            )
+
     min_clear = float(min(min_static, min_dynamic))
     return VerificationReport(
         n_segments=n,
@@ -734,9 +878,10 @@ def verify_path(
         max_time_gap=max_gap,
         start_time=float(starts[0]),
         end_time=float(starts[-1] + durations[-1]),
-        min_speed=float(speeds.min()),
-        max_speed=float(speeds.max()),
+        min_speed=float(slowest.min()),
+        max_speed=float(fastest.max()),
         violations=violations,
+        farthest_from_sensed_centre=farthest,
     )
 
 

@@ -329,3 +329,105 @@ def test_metrics_nonuniform_speed_against_fine_sum():
     sp = 2 * np.linalg.norm(w, axis=1)
     midpoint = np.mean(v.drag(sp) / v.efficiency(sp) * sp)
     assert e == pytest.approx(midpoint, rel=1e-6)
+
+
+# --- instantaneous speed, sensed disk, holding patterns ------------------------
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(st.lists(st.floats(-20, 20), min_size=6, max_size=6), st.floats(0.25, 4.0))
+def test_exact_speed_range_matches_dense_samples(vals, duration):
+    cp = np.array(vals).reshape(1, 3, 2)
+    slowest, fastest = v.speed_range_exact(cp, duration)
+    ts = np.linspace(0.0, 1.0, 200001)
+    w = (1 - ts)[:, None] * (cp[0, 1] - cp[0, 0]) + ts[:, None] * (cp[0, 2] - cp[0, 1])
+    dense = 2.0 * np.linalg.norm(w, axis=1) / duration
+    # The samples are 5e-6 apart in t, over which the speed changes by at most 2 |b - a| / T per unit t.
+    gap = 2.0 * np.linalg.norm((cp[0, 2] - cp[0, 1]) - (cp[0, 1] - cp[0, 0])) / duration * 5e-6
+    assert dense.min() - gap - 1e-9 <= slowest[0] <= dense.min() + 1e-12
+    assert fastest[0] == pytest.approx(dense.max(), rel=1e-12)
+
+
+def test_instantaneous_speeds_are_checked_only_when_asked():
+    # 12 m of arc in 1 s, but its first leg is short: it starts at 4 m/s and ends at 20 m/s.
+    cp = np.array([[[0.0, 0.0], [2.0, 0.0], [12.0, 0.0]]])
+    assert v.arc_length(cp)[0] == pytest.approx(12.0)
+    plain = v.verify_path(cp, None, {}, check_goal=False)
+    assert plain.ok, plain.violations
+    assert plain.min_speed == pytest.approx(4.0) and plain.max_speed == pytest.approx(20.0)
+    rep = v.verify_path(cp, None, {}, check_goal=False, check_speeds=True)
+    assert any("slows to 4" in s for s in rep.violations), rep.violations
+    assert any("speeds up to 20" in s for s in rep.violations), rep.violations
+    # The uniform 12 m/s segment passes, and so does the same one flown in 1.2 s at 10 m/s.
+    assert v.verify_path(straight((0, 0), (12, 0))[None], None, {}, check_goal=False, check_speeds=True).ok
+    slow = v.verify_path(
+        straight((0, 0), (12, 0))[None],
+        None,
+        {"limits": {"segment_time": 1.2, "min_length": 12.0, "max_length": 18.0}},
+        check_goal=False,
+        check_speeds=True,
+    )
+    assert slow.ok, slow.violations
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(st.lists(st.floats(-20, 20), min_size=8, max_size=8))
+def test_farthest_point_matches_brute_force(vals):
+    cp = np.array(vals[:6]).reshape(3, 2)
+    c = np.array(vals[6:])
+    d, t = v.farthest_from(cp[None], c)
+    dense = np.linalg.norm(v.bezier_eval(cp[None], np.linspace(0, 1, 200001))[0] - c, axis=1).max()
+    assert d[0] >= dense - 1e-9
+    assert d[0] == pytest.approx(dense, abs=1e-7)
+    assert np.linalg.norm(v.bezier_eval(cp[None], t)[0, 0] - c) == pytest.approx(d[0])
+
+
+def test_a_path_that_leaves_the_sensed_disk_is_caught():
+    # A bend whose control points leave a 10 m disk although its ends do not: the curve bulges
+    # out to 9.5 m from the centre (inside), then one further 1 m out (outside).
+    cp = np.array([[[-8.0, 0.0], [0.0, 19.0], [8.0, 0.0]]])
+    reach = float(v.bezier_eval(cp, [0.5])[0, 0, 1])
+    assert reach == pytest.approx(9.5)
+    inside = v.verify_path(cp, None, {}, check_goal=False, sensed=((0.0, 0.0), 10.0))
+    assert not any("sensed" in s for s in inside.violations)
+    assert inside.farthest_from_sensed_centre == pytest.approx(9.5)
+    outside = v.verify_path(cp, None, {}, check_goal=False, sensed=((0.0, -1.0), 10.0))
+    assert any("leaves the sensed disk by 5.000e-01" in s for s in outside.violations), outside.violations
+
+
+@pytest.mark.parametrize(
+    "limits",
+    [
+        {},
+        {"instantaneous_speed_limits": True},
+        {"min_turn_radius": 12.0},
+        {"segment_time": 2.0, "min_length": 20.0, "max_length": 26.0, "instantaneous_speed_limits": True},
+    ],
+)
+def test_the_smallest_holding_pattern_closes_and_meets_the_limits(limits):
+    sides, leg, extent = v.smallest_holding_pattern(limits)
+    lap = v.holding_lap(leg, sides, start=(3.0, 4.0))
+    # Closed: it ends where it began, with the velocity it began with, so it repeats.
+    np.testing.assert_allclose(lap[-1, 2], lap[0, 0], atol=1e-9)
+    np.testing.assert_allclose(lap[-1, 2] - lap[-1, 1], lap[0, 1] - lap[0, 0], atol=1e-9)
+    twice = np.concatenate([lap, lap])
+    speeds = bool(limits.get("instantaneous_speed_limits"))
+    rep = v.verify_path(twice, None, {"limits": limits}, check_goal=False, check_speeds=speeds)
+    assert rep.ok, rep.violations
+    centre = lap[:, 0].mean(axis=0)
+    assert rep.farthest_from_sensed_centre is None
+    assert v.farthest_from(lap, centre)[0].max() == pytest.approx(extent)
+    # Each N is taken at its least leg: 1% shorter breaks a limit.
+    short = v.holding_lap(0.99 * leg, sides)
+    assert not v.verify_path(short, None, {"limits": limits}, check_goal=False, check_speeds=speeds).ok
+    lim = {**v.DEFAULT_LIMITS, **limits}
+    assert v.default_field_of_view(limits, 3) == pytest.approx(3 * lim["max_length"] + 2 * extent)
+    assert v.default_field_of_view(limits, 3, backup=False) == 3 * lim["max_length"]
+
+
+def test_no_holding_pattern_when_the_limits_admit_none():
+    # Segments of at most 15 m at a 60 m turn radius: even 24 sides turn too sharply (a lap of
+    # 24 such segments is at most 360 m round, and a 60 m circle is 377 m).
+    limits = {"min_turn_radius": 60.0}
+    assert v.smallest_holding_pattern(limits) is None
+    assert v.default_field_of_view(limits, 3) == 3 * 15.0
