@@ -84,6 +84,7 @@ def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
         return "-" if x is None else f"{float(x):.{digits}f}"
 
     backup = result.get("backup") or []
+    left = f"{len(backup)} segments, closed lap of {result.get('backup_lap', 0)}" if backup else "-"
     low, peak = speed_range(result.get("segments", []))
     return [
         ("scenario", str(result.get("name", "-"))),
@@ -92,7 +93,7 @@ def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
         ("status", str(result.get("status"))),
         ("reason", str(result.get("reason") or "-")),
         ("segments", str(m.get("segments", len(result.get("segments", []))))),
-        ("left on backup", f"{len(backup)} segments, closed lap of {result.get('backup_lap', 0)}" if backup else "-"),
+        ("left on backup", left),
         ("length m", f(m.get("length"), 2)),
         ("time s", f(m.get("time"), 2)),
         ("energy J", f(m.get("energy"), 1)),
