@@ -29,7 +29,7 @@ from uavplan.service.settings import Settings
 
 from bench.load import stop_server
 from bench.tangent_graph import shortest_path
-from bench.verifier import arc_length, bezier_eval, verify_mission, verify_path
+from bench.verifier import arc_length, bezier_eval, default_field_of_view, verify_mission, verify_path
 
 PAPER = scenarios.paper_random(1)
 
@@ -90,14 +90,18 @@ def assert_error(resp: httpx.Response, status: int, field: str | None, reason_pa
 
 
 def verify_window(resp_doc: dict[str, Any], req: dict[str, Any], **kw: Any):
+    # The request's limits over the core's defaults, as the core reads them; the instantaneous speeds
+    # are checked whenever the request bounds them (the default).
+    limits = {**uavplan.defaults()["limits"], **(req.get("limits") or {})}
     scenario = {
         "start": req["state"]["position"],
         "start_velocity": req["state"].get("velocity"),
         "static_obstacles": req.get("static_obstacles", []),
         "dynamic_obstacles": req.get("dynamic_obstacles", []),
-        "limits": req.get("limits") or uavplan.defaults()["limits"],
+        "limits": limits,
         "goal": req["goal"],
     }
+    kw.setdefault("check_speeds", limits["instantaneous_speed_limits"])
     return verify_mission(resp_doc, scenario, check_goal=False, **kw)
 
 
@@ -147,8 +151,17 @@ def test_plan_each_objective_is_verified_safe(client: TestClient, objective: str
     assert doc["stats"]["solves"] >= doc["stats"]["starts_tried"] >= 1
     assert doc["min_clearance"] >= 0
     for seg in doc["segments"]:
-        assert set(seg) >= {"control_points", "start_time", "end_time", "length", "speed"}
+        assert set(seg) >= {
+            "control_points",
+            "start_time",
+            "end_time",
+            "length",
+            "speed",
+            "min_speed",
+            "max_speed",
+        }
         assert len(seg["control_points"]) == 3
+        assert seg["min_speed"] <= seg["speed"] <= seg["max_speed"]
     report = verify_window(doc, req)
     assert report.ok, report.violations
     assert report.min_clearance >= 0
@@ -281,11 +294,13 @@ def test_full_knowledge_mission(client: TestClient) -> None:
     assert verify_mission(doc, scenario).ok
 
 
-def test_mission_without_a_way_out_reports_no_feasible_plan(client: TestClient) -> None:
+def test_mission_without_a_way_out_reports_no_safe_plan(client: TestClient) -> None:
     r = client.post("/missions", json={"static_obstacles": RING})
     assert r.status_code == 200
     doc = r.json()
-    assert doc["status"] == "no_feasible_plan" and not doc["reached_goal"] and doc["reason"]
+    assert doc["status"] == "no_safe_plan" and not doc["reached_goal"] and doc["reason"]
+    # It never planned: nothing was flown, and nothing is left to fly.
+    assert doc["segments"] == [] and doc["backup"] == [] and doc["backup_lap"] == 0
     # The failed window reports the search it spent and what it saw.
     (failed,) = doc["windows"]
     assert failed["outcome"] == "failed" and failed["reason"]
@@ -293,17 +308,25 @@ def test_mission_without_a_way_out_reports_no_feasible_plan(client: TestClient) 
     assert failed["starts_tried"] >= 3 and failed["obstacles_in_view"] == len(RING)
 
 
-def test_mission_in_a_ring_it_can_circle_in_holds_safely_and_ends_stuck(client: TestClient) -> None:
+def test_mission_in_a_ring_it_can_circle_in_holds_safely_and_ends_holding(client: TestClient) -> None:
     # 17 m to the circles' edges: room to circle but no way out. The mission circles, every committed
-    # segment is clear, and it ends with the stall status and its reason, not a loop or a failure.
+    # segment is clear, and it ends holding on its verified backup with the stall's reason, not a loop
+    # or a failure.
     wide = ring(20.0)
     r = client.post("/missions", json={"static_obstacles": wide})
     assert r.status_code == 200
     doc = r.json()
-    assert doc["status"] == "stuck" and not doc["reached_goal"] and "no progress" in doc["reason"]
+    assert doc["status"] == "holding" and not doc["reached_goal"] and "no progress" in doc["reason"]
     assert len(doc["segments"]) > 10
-    report = verify_mission(doc, {"static_obstacles": wide}, check_goal=False)
+    report = verify_mission(doc, {"static_obstacles": wide}, check_goal=False, check_speeds=True)
     assert report.ok, report.violations
+    # What it is left to fly, after what it flew, is as clear: a closed lap inside the ring.
+    assert doc["backup_lap"] >= 3 and len(doc["backup"]) >= doc["backup_lap"]
+    both = {"segments": doc["segments"] + doc["backup"]}
+    report = verify_mission(both, {"static_obstacles": wide}, check_goal=False, check_speeds=True)
+    assert report.ok, report.violations
+    lap = doc["backup"][-doc["backup_lap"] :]
+    assert lap[-1]["control_points"][2] == pytest.approx(lap[0]["control_points"][0], abs=1e-6)
 
 
 def _check_samples_on_segments(
@@ -360,7 +383,7 @@ def test_mission_samples_match_the_python_module(client: TestClient) -> None:
 
 def test_infeasible_mission_with_samples_has_none(client: TestClient) -> None:
     r = client.post("/missions", json={"static_obstacles": RING, "samples_hz": 10})
-    assert r.status_code == 200 and r.json()["status"] == "no_feasible_plan"
+    assert r.status_code == 200 and r.json()["status"] == "no_safe_plan"
     assert r.json()["samples"] == []
 
 
@@ -461,7 +484,11 @@ PLAN_CASES = [
     ("aircraft", {"oswald_efficiency": 1.5}, "aircraft.oswald_efficiency"),
     ("aircraft", {"weight": -1.0}, "aircraft.weight"),
     ("safety_margin", -0.1, "safety_margin"),
+    ("backup", "yes", "backup"),
+    ("hold_horizon", 0.0, "hold_horizon"),
+    ("hold_horizon", 120.5, "hold_horizon"),
     ("warm_start", [{"control_points": [[0, 0], [1, 1]]}], "warm_start.0.control_points"),
+    ("warm_start_backup", [{"control_points": [[0, 0], [1, 1]]}], "warm_start_backup.0.control_points"),
     # segments[1:] and a tail fit (at most max_segments - 1 + max_viability_tail); one more is too many
     (
         "warm_start",
@@ -527,6 +554,8 @@ MISSION_CASES = [
     ({"limits": {"min_length": 30.0}}, "limits.max_length"),
     ({"start_velocity": [0.0, 0.0]}, "start_velocity"),
     ({"max_steps": 0}, "max_steps"),
+    ({"backup": 0}, "backup"),
+    ({"hold_horizon": -1.0}, "hold_horizon"),
     ({"static_obstacles": [{"center": [5, 5], "radius": 0}]}, "static_obstacles.0.radius"),
     ({"dynamic_obstacles": [{"center": [5, 5], "radius": 1}]}, "dynamic_obstacles.0.velocity"),
     ({"start": [1e7, 0]}, "start.0"),
@@ -754,7 +783,10 @@ _paths = st.sampled_from(
         "field_of_view",
         "aircraft",
         "safety_margin",
+        "backup",
+        "hold_horizon",
         "warm_start",
+        "warm_start_backup",
         "time_budget_ms",
         "samples_hz",
         "static_obstacles.0.radius",
@@ -895,9 +927,10 @@ MAX_TAIL = uavplan.defaults()["max_viability_tail"]
 
 
 def _in_view(req: dict[str, Any]) -> list[dict[str, Any]]:
-    """The static obstacles of ``req`` within the default field of view of its start."""
+    """The static obstacles of ``req`` within the default field of view of its start (the verifier's
+    own reckoning of the documented default)."""
     d = uavplan.defaults()
-    fov = d["segments_per_window"] * d["limits"]["max_length"]
+    fov = default_field_of_view(d["limits"], d["segments_per_window"], d["backup"])
     p = np.asarray(req["state"]["position"], dtype=float)
     return [
         o for o in req["static_obstacles"] if np.linalg.norm(np.asarray(o["center"]) - p) - o["radius"] <= fov
@@ -993,6 +1026,32 @@ def test_openapi_lists_viability_tail(client: TestClient) -> None:
     tail = components["PlanResponse"]["properties"]["tail"]
     assert tail["items"] == components["PlanResponse"]["properties"]["segments"]["items"]
     assert tail["description"]
+
+
+def test_openapi_lists_the_backup_settings_and_answers(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    components = spec["components"]["schemas"]
+    d = uavplan.defaults()
+    bound = next(b for b in d["bounds"] if b["field"] == "hold_horizon")
+    for path in ("/plan", "/missions"):
+        ref = spec["paths"][path]["post"]["requestBody"]["content"]["application/json"]["schema"]["$ref"]
+        props = components[ref.rsplit("/", 1)[-1]]["properties"]
+        assert props["backup"]["type"] == "boolean" and props["backup"]["default"] == d["backup"]
+        hold = props["hold_horizon"]
+        assert hold["default"] == d["hold_horizon"], (path, hold)
+        assert hold["exclusiveMinimum"] == bound["min"] and hold["maximum"] == bound["max"], (path, hold)
+    plan = components["PlanResponse"]["properties"]
+    assert plan["backup"]["items"] == plan["segments"]["items"] and plan["backup"]["description"]
+    assert set(plan["status"]["enum"]) == {"ok", "deadline", "continue", "infeasible"}
+    mission = components["MissionResponse"]["properties"]
+    assert set(mission["status"]["enum"]) == {
+        "reached_goal",
+        "holding",
+        "no_safe_plan",
+        "step_budget_exhausted",
+        "deadline",
+    }
+    assert set(components["SegmentOut"]["properties"]) >= {"min_speed", "max_speed"}
 
 
 def test_openapi_lists_guidance_on_plan_and_scenario(client: TestClient) -> None:
