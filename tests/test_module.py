@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from concurrent.futures import ThreadPoolExecutor
 
@@ -11,7 +12,7 @@ import uavplan
 from uavplan import scenarios
 
 from bench.tangent_graph import scenario_bound, shortest_path
-from bench.verifier import arc_length, verify_mission, verify_path
+from bench.verifier import arc_length, default_field_of_view, verify_mission, verify_path
 
 STATICS = [{"center": [40.0, 40.0], "radius": 6.0}, {"center": [20.0, 10.0], "radius": 4.0}]
 
@@ -40,6 +41,7 @@ def test_window_returns_verified_segments_as_numpy():
         static_obstacles=STATICS,
         start=[0.0, 0.0],
         check_goal=False,
+        check_speeds=True,
     )
     assert report.ok, report.violations
     assert r.min_clearance >= 0.0
@@ -143,6 +145,39 @@ def test_defaults_are_the_cores():
     assert d["limits"]["max_length"] == uavplan.Limits().max_length
     assert d["aircraft"]["weight"] == uavplan.Aircraft().weight
     assert 13.0 < d["optimal_speed"] < 14.0
+    # Every field of the value types defaults to the core's value.
+    assert dataclasses.asdict(uavplan.Limits()) == d["limits"]
+    assert dataclasses.asdict(uavplan.Aircraft()) == d["aircraft"]
+    assert d["backup"] is True and d["window_request"]["backup"] is True
+    assert d["hold_horizon"] == d["window_request"]["hold_horizon"] == d["scenario"]["hold_horizon"]
+
+
+def test_mission_statuses_and_window_outcomes_are_the_documented_ones():
+    """Each mission status the stubs list, from a mission that ends with it: arriving, holding in a
+    ring it cannot leave, no safe plan when boxed in, the window budget, the time budget."""
+    ring20 = [
+        {"center": [20 * math.cos(a), 20 * math.sin(a)], "radius": 3.0}
+        for a in np.linspace(0, 2 * math.pi, 40, endpoint=False)
+    ]
+    ring10 = [
+        {"center": [10 * math.cos(a), 10 * math.sin(a)], "radius": 3.0}
+        for a in np.linspace(0, 2 * math.pi, 40, endpoint=False)
+    ]
+    ends = {
+        "reached_goal": uavplan.plan_mission(scenarios.figure9("code")),
+        "holding": uavplan.plan_mission({"static_obstacles": ring20}),
+        "no_safe_plan": uavplan.plan_mission({"static_obstacles": ring10}),
+        "step_budget_exhausted": uavplan.plan_mission({**scenarios.figure9("code"), "max_steps": 2}),
+        "deadline": uavplan.plan_mission(scenarios.figure10("paper"), time_budget_ms=1e-3),
+    }
+    for status, m in ends.items():
+        assert m.status == status, (status, m.status, m.reason)
+        assert m.reached_goal == (status == "reached_goal")
+        assert (m.reason is None) == (status == "reached_goal")
+        assert {w["outcome"] for w in m.windows} <= {"planned", "flew_previous_plan", "held", "failed"}
+    # Left on a backup unless it arrived or never planned; holding leaves it on a closed lap.
+    assert ends["reached_goal"].backup.segments == [] and ends["no_safe_plan"].backup.segments == []
+    assert ends["holding"].backup_lap >= 3 and ends["step_budget_exhausted"].backup_lap >= 3
 
 
 def test_two_threads_give_the_same_answers_as_serial():
@@ -296,12 +331,18 @@ def _s_bend() -> dict:
     def wall(y: float, gap_x: float) -> list[dict]:
         return [{"center": [float(x), y], "radius": 3.0} for x in range(-60, 61, 4) if x != gap_x]
 
+    # The settings the field was built for: without backups, with a one-segment viability tail and
+    # mean-speed limits. Under today's defaults the windows keep room for a backup, never commit
+    # to the slot and go round a wall's end without stalling (so nothing is rerouted).
     return {
         "start": [0.0, 0.0],
         "start_velocity": [0.0, 12.0],
         "goal": [24.0, 120.0],
         "static_obstacles": wall(50.0, 0) + wall(57.0, 24),
         "guidance": "shortest_path",
+        "backup": False,
+        "viability_tail": 1,
+        "limits": {"instantaneous_speed_limits": False},
     }
 
 
@@ -309,14 +350,17 @@ def _s_bend() -> dict:
 def test_room_to_hold_and_reroutes_are_reported(guidance):
     limits = uavplan.defaults()["limits"]
     radius = _loiter_radius(limits)
-    fov = uavplan.defaults()["segments_per_window"] * limits["max_length"]
+    m_ = uavplan.defaults()["segments_per_window"]
 
     # Window answers: the flag equals the independent check of the plan's end against the static
     # obstacles that window saw, in an open field and at every state along the channel.
     r = window(guidance=guidance)
-    seen = _in_view(STATICS, np.zeros(2), fov)
+    seen = _in_view(STATICS, np.zeros(2), default_field_of_view(limits, m_))
     assert r.to_dict()["room_to_hold"] == (r.reached_goal or _ends_with_room(r.control_points, seen, radius))
-    doc = {**CHANNEL, "guidance": guidance}
+    # Flown along its axis as the paper's method does (no backups): a backup needs room to hold, so
+    # with backups on the mission never enters the channel (see below).
+    fov = default_field_of_view(limits, m_, backup=False)
+    doc = {**CHANNEL, "guidance": guidance, "backup": False}
     mission = uavplan.plan_mission(doc)
     m = mission.to_dict()
     assert m["status"] == "reached_goal"
@@ -327,7 +371,7 @@ def test_room_to_hold_and_reroutes_are_reported(guidance):
     flags = []
     for k, (p, v) in enumerate(zip(ends[:-1], starts[:-1], strict=True)):
         state = {"position": p.tolist(), "velocity": v.tolist(), "time": float(k)}
-        w = uavplan.plan_window(state, CHANNEL["goal"], CHANNEL_WALLS, guidance=guidance)
+        w = uavplan.plan_window(state, CHANNEL["goal"], CHANNEL_WALLS, guidance=guidance, backup=False)
         seen = _in_view(CHANNEL_WALLS, p, fov)
         expected = w.reached_goal or _ends_with_room(w.control_points, seen, radius)
         assert w.to_dict()["room_to_hold"] == expected, (k, p)
@@ -354,6 +398,17 @@ def test_room_to_hold_and_reroutes_are_reported(guidance):
         # In front of the S-bend the guide's corridor is unflyable: the detector must fire.
         bend = uavplan.plan_mission(_s_bend()).to_dict()
         assert 1 <= bend["reroutes"] <= 3, bend["status"]
+
+    # With backups the aircraft never flies deep into the channel: no backup fits between its walls
+    # (a turn-round there is tighter than the limits allow), and one beyond its far end lies outside
+    # the space seen until the aircraft is within the field of view of that end.
+    safe = uavplan.plan_mission({**CHANNEL, "guidance": guidance})
+    assert safe.status == "reached_goal", (safe.status, safe.reason)
+    assert verify_mission(safe.to_dict(), CHANNEL, check_speeds=True).ok
+    far = 200 - default_field_of_view(limits, m_) - limits["max_length"]
+    flown = safe.sample(20)[:, 1:3]
+    deep = (flown[:, 0] > 20 + limits["max_length"]) & (flown[:, 0] < far)
+    assert not np.any(deep & (np.abs(flown[:, 1]) < 6.0)), "flew deep into the channel"
 
 
 def _loiter_radius(limits: dict) -> float:
@@ -403,7 +458,7 @@ def test_room_to_hold_is_reported_truthfully_with_the_preference_on_or_off(seed,
             check_start_time=False,
         )
         assert report.ok, report.violations
-        fov = 3 * doc["limits"]["max_length"]
+        fov = default_field_of_view(doc["limits"], doc["segments_per_window"], doc["backup"])
         seen = [o for o in statics if np.linalg.norm(np.asarray(o["center"]) - p2) - o["radius"] <= fov]
         holds = r.reached_goal or _ends_with_room(r.control_points, seen, radius)
         assert r.to_dict()["room_to_hold"] == holds
@@ -441,7 +496,7 @@ def test_viability_tail_continues_the_plan_and_is_flyable_in_view(seed, n):
     doc = scenarios.paper_random(seed)
     statics = doc["static_obstacles"]
     d = uavplan.defaults()
-    fov = d["segments_per_window"] * d["limits"]["max_length"]
+    fov = default_field_of_view(d["limits"], d["segments_per_window"], d["backup"])
     for state in _mid_mission_windows(doc):
         r = uavplan.plan_window(state, doc["goal"], statics, viability_tail=n)
         assert not r.reached_goal  # far from the goal: the tail is not dropped for arrival
