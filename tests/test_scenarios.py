@@ -110,10 +110,12 @@ def check_common(doc):
         "min_length": 10.0,
         "max_length": 15.0,
         "min_turn_radius": 5.0,
-        "instantaneous_speed_limits": False,
+        "instantaneous_speed_limits": True,
     }
     assert doc["segments_per_window"] == 3 and doc["start_velocity"] is None
-    for key in ("aircraft", "guidance", "start_policy", "viability_tail", "room_to_hold", "safety_margin"):
+    assert doc["backup"] is True and doc["viability_tail"] == 0
+    keys = ("aircraft", "guidance", "start_policy", "viability_tail", "room_to_hold", "safety_margin")
+    for key in (*keys, "backup", "hold_horizon"):
         assert doc[key] == CORE_SCENARIO[key], key
     assert json.loads(json.dumps(doc)) == doc  # plain JSON types only
 
