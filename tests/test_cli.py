@@ -62,14 +62,27 @@ def test_plan_a_file_writes_a_verified_result(tmp_path: Path, capsys: pytest.Cap
     assert table(out)["segments"] == str(len(result["segments"]))
     report = verify_mission(result, scenario)
     assert report.ok, report.violations
-    # The peak speed row against the verifier's own dense evaluation of the curves.
+    # The speed rows against the verifier's own dense evaluation of the curves.
     t = np.linspace(0.0, 1.0, 4001)
-    dense = 0.0
+    fastest, slowest = 0.0, math.inf
     for seg in result["segments"]:
         pts = bezier_eval(seg["control_points"], t)[0]
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(t)
-        dense = max(dense, float(chords.max()) / (seg["end_time"] - seg["start_time"]))
-    assert math.isclose(float(table(out)["peak speed m/s"]), dense, abs_tol=0.01)
+        fastest = max(fastest, float(chords.max()) / (seg["end_time"] - seg["start_time"]))
+        slowest = min(slowest, float(chords.min()) / (seg["end_time"] - seg["start_time"]))
+    assert math.isclose(float(table(out)["peak speed m/s"]), fastest, abs_tol=0.01)
+    assert math.isclose(float(table(out)["min speed m/s"]), slowest, abs_tol=0.01)
+    # The scenario bounds instantaneous speeds (the default): both rows lie within them.
+    lim = scenario["limits"]
+    assert lim["instantaneous_speed_limits"]
+    low, high = lim["min_length"] / lim["segment_time"], lim["max_length"] / lim["segment_time"]
+    assert (
+        low - 0.005
+        <= float(table(out)["min speed m/s"])
+        <= float(table(out)["peak speed m/s"])
+        <= high + 0.005
+    )
+    assert table(out)["left on backup"] == "-"  # it arrived: nothing is left to fly
 
 
 def test_plan_full_knowledge(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -84,6 +97,27 @@ def test_goal_not_reached_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[
     )
     assert code == 1
     assert table(out)["status"] == "deadline"
+
+
+def test_a_goal_it_cannot_reach_ends_holding_and_says_why(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ring = [
+        {
+            "center": [100 + 12 * math.cos(2 * math.pi * k / 24), 100 + 12 * math.sin(2 * math.pi * k / 24)],
+            "radius": 3.0,
+        }
+        for k in range(24)
+    ]
+    out_file = tmp_path / "result.json"
+    code, out, _ = run(["plan", write(tmp_path, {"static_obstacles": ring}), "--out", str(out_file)], capsys)
+    rows = table(out)
+    assert code == 1
+    assert rows["status"] == "holding"
+    assert "no progress" in rows["reason"]  # why it holds
+    result = json.loads(out_file.read_text())
+    assert rows["left on backup"] == f"{len(result['backup'])} segments, closed lap of {result['backup_lap']}"
+    assert result["backup_lap"] >= 3
 
 
 @pytest.mark.parametrize(
