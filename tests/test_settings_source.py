@@ -137,3 +137,25 @@ def _with(doc: dict[str, Any], path: str, value: float) -> dict[str, Any]:
     if path == "limits.max_length" and value <= 10.0:
         target["min_length"] = value / 2 if value > 0 else 1.0
     return out
+
+
+def test_the_backup_settings_are_among_those_checked() -> None:
+    """The backup settings (issue 17) are in both documents with the core's defaults and bounds, so
+    the checks above cover them; and the service refuses one step past each bound, naming it."""
+    from pydantic import ValidationError
+
+    window = set(schemas.PlanRequest.model_fields) & set(CORE["window_request"])
+    assert {"backup", "hold_horizon", "warm_start_backup"} <= window
+    assert {"backup", "hold_horizon"} <= set(schemas.Scenario.model_fields) & set(CORE["scenario"])
+    assert CORE["window_request"]["warm_start_backup"] is None
+    assert schemas.PlanRequest.model_fields["hold_horizon"].default == CORE["hold_horizon"]
+    assert schemas.Scenario.model_fields["backup"].default is CORE["backup"] is True
+    bound = BOUNDS["hold_horizon"]
+    for value in _just_outside(bound):
+        for model, doc in (
+            (schemas.PlanRequest, {"state": {"position": [0.0, 0.0]}, "goal": [1.0, 1.0]}),
+            (schemas.Scenario, {}),
+        ):
+            with pytest.raises(ValidationError) as e:
+                model.model_validate({**doc, "hold_horizon": value})
+            assert [err["loc"] for err in e.value.errors()] == [("hold_horizon",)], (model, value)
