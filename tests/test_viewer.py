@@ -12,6 +12,8 @@ Skipped, with the reason, when Playwright for Python or ``/usr/bin/chromium`` is
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import re
 import socket
@@ -290,4 +292,60 @@ def test_guidance_select_reaches_the_requests(page: object) -> None:
         pg.get_by_role("button", name="First window").click()
     assert window.value.post_data_json["guidance"] == "shortest_path"
     pg.select_option("#guidance", "paper")
+    assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
+
+
+def test_backups_are_drawn_dashed(page: object) -> None:
+    """A goal inside a ring: the mission holds, and the backup it is left on is drawn dashed for the
+    whole mission; each window's look-ahead is drawn with its own backup. A mission that arrives
+    draws none (it is left on nothing)."""
+    pg = page
+    expect = sync_api.expect
+    ring = [
+        {
+            "center": [100 + 12 * math.cos(2 * math.pi * k / 24), 100 + 12 * math.sin(2 * math.pi * k / 24)],
+            "radius": 3.0,
+        }
+        for k in range(24)
+    ]
+    doc = {"name": "goal-in-a-ring", "start": [0.0, 0.0], "goal": [100.0, 100.0], "static_obstacles": ring}
+    pg.set_input_files(  # type: ignore[attr-defined]
+        "#load",
+        files=[{"name": "ring.json", "mimeType": "application/json", "buffer": json.dumps(doc).encode()}],
+    )
+    expect(pg.locator("#status")).to_contain_text("goal-in-a-ring")
+    pg.uncheck("#full-knowledge")
+    with pg.expect_request(lambda req: req.method == "POST" and req.url.endswith("/missions")) as mission:
+        pg.get_by_role("button", name="Plan mission").click()
+    assert mission.value.post_data_json["static_obstacles"] == ring
+    pg.wait_for_selector("body[data-planned='true']", timeout=120_000)
+    expect(pg.locator("#error")).to_be_hidden()
+    expect(pg.locator("#status")).to_contain_text("holding")
+    expect(pg.locator("#status")).to_contain_text("no progress")
+    pg.locator("header").click()
+    pg.keyboard.press("End")
+    expect(pg.locator("#step-label")).to_contain_text("whole mission")
+    expect(pg.locator("#plot path.backup")).to_have_count(1)
+    expect(pg.locator(".legend")).to_contain_text("backup it is left on")
+    result = pg.evaluate("() => window.uavplanViewer.state.result")  # type: ignore[attr-defined]
+    assert result["status"] == "holding" and len(result["backup"]) >= result["backup_lap"] >= 3
+    # The dashed path is the backup: one move, then a quadratic per segment of it.
+    d = pg.locator("#plot path.backup").get_attribute("d")
+    assert d is not None and d.count("Q") == len(result["backup"])
+    # A window: its look-ahead, and the look-ahead's own backup, each dashed.
+    pg.get_by_role("button", name="First window").click()
+    expect(pg.locator("#plot path.lookahead")).to_have_count(1)
+    expect(pg.locator("#plot path.backup")).to_have_count(1)
+    expect(pg.locator(".legend")).to_contain_text("backup of the look-ahead")
+    ARTIFACTS.mkdir(exist_ok=True)
+    pg.locator("#plot").screenshot(path=str(ARTIFACTS / "viewer-backup.png"))
+    # A mission that arrives is left on nothing: no backup in the whole-mission view.
+    _new_scenario(pg, "random", SEED)
+    pg.get_by_role("button", name="Plan mission").click()
+    pg.wait_for_selector("body[data-planned='true']", timeout=120_000)
+    expect(pg.locator("#status")).to_contain_text("reached goal")
+    pg.locator("header").click()
+    pg.keyboard.press("End")
+    expect(pg.locator("#step-label")).to_contain_text("whole mission")
+    expect(pg.locator("#plot path.backup")).to_have_count(0)
     assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]

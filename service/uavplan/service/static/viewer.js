@@ -58,7 +58,7 @@
     result: null, // receding-horizon mission answer
     fk: null, // full-knowledge mission answer
     step: 0, // 0..W-1: window; W: whole mission
-    lookahead: new Map(), // window index -> segments | {error}
+    lookahead: new Map(), // window index -> {segments, backup, status} | {error}
     playing: null,
     busy: false,
     view: null, // world -> pixel mapping
@@ -317,12 +317,14 @@
     if (doc.field_of_view) body.field_of_view = doc.field_of_view;
     if (doc.aircraft) body.aircraft = doc.aircraft;
     if (doc.safety_margin !== undefined) body.safety_margin = doc.safety_margin;
+    if (doc.backup !== undefined) body.backup = doc.backup;
+    if (doc.hold_horizon !== undefined) body.hold_horizon = doc.hold_horizon;
     const token = state.planToken;
     state.lookahead.set(k, { pending: true });
     post("/plan", body).then(
       (ans) => {
         if (token !== state.planToken) return;
-        state.lookahead.set(k, { segments: ans.segments || [], status: ans.status });
+        state.lookahead.set(k, { segments: ans.segments || [], backup: ans.backup || [], status: ans.status });
         if (state.step === k) render();
       },
       (e) => {
@@ -474,7 +476,7 @@
       y0 = Math.min(y0, p[1]); y1 = Math.max(y1, p[1]);
     };
     for (const res of [state.result, state.fk]) {
-      if (res) for (const s of res.segments) s.control_points.forEach(grow);
+      if (res) for (const s of [...res.segments, ...(res.backup || [])]) s.control_points.forEach(grow);
     }
     const pad = 6;
     return [x0 - pad, y0 - pad, x1 + pad, y1 + pad];
@@ -653,6 +655,10 @@
         const p = r.segments[i].control_points[2];
         el("circle", { cx: sx(p[0]), cy: sy(p[1]), r: 2.2, class: "joint" }, gp);
       }
+      // the backup (dashed): for the whole mission, what it is left committed to (empty when it
+      // arrived); for a window, the verified way to hold its look-ahead plan branches into
+      const backup = shownBackup();
+      if (backup.length) el("path", { d: pathD(backup, P), class: "backup" }, world);
       // look-ahead of the current window (dashed)
       if (!whole) {
         requestLookahead(state.step);
@@ -663,7 +669,7 @@
         const seg = r.segments[state.step];
         if (seg) {
           const p0 = seg.control_points[0];
-          el("circle", { cx: sx(p0[0]), cy: sy(p0[1]), r: nSeg * (doc.limits.max_length || 15) * scale, class: "fov" }, world);
+          el("circle", { cx: sx(p0[0]), cy: sy(p0[1]), r: viewRadius(doc, nSeg) * scale, class: "fov" }, world);
           el("circle", { cx: sx(p0[0]), cy: sy(p0[1]), r: 5.5, class: "uav" }, world);
         }
       }
@@ -690,6 +696,22 @@
       drawColourbar(svg, sx(bx1) + 18, sy(by1) + axH / 4, axH / 2, vmin, vmax);
       drawLegend(svg, sx(bx0) + 8, sy(by1) + 8, doc, r, whole);
     }
+  }
+
+  // The backup drawn now: the mission's (whole view) or the current window's look-ahead answer's.
+  function shownBackup() {
+    const r = state.result;
+    if (!r) return [];
+    if (state.step >= windowsCount()) return r.backup || [];
+    const la = state.lookahead.get(state.step);
+    return (la && la.backup) || [];
+  }
+
+  // The circle drawn round the aircraft: the scenario's field of view when it sets one, else the
+  // reach of a window's plan, m x max_length (the default field of view adds, with backups, the
+  // diameter of the smallest holding pattern, which answers do not report).
+  function viewRadius(doc, nSeg) {
+    return doc.field_of_view || nSeg * ((doc.limits && doc.limits.max_length) || 15);
   }
 
   function lapseTimes(tEnd, T) {
@@ -765,6 +787,7 @@
     items.push(["start", "start"]);
     items.push(["goal", "goal"]);
     if (r && !whole) items.push(["lookahead", "look-ahead of this window"]);
+    if (shownBackup().length) items.push(["backup", whole ? "backup it is left on" : "backup of the look-ahead"]);
     if (state.fk && $("full-knowledge").checked) items.push(["fk-path", "full knowledge"]);
     if (doc.static_obstacles.length) items.push(["obstacle", "static obstacle"]);
     if (doc.dynamic_obstacles.length) {
@@ -773,7 +796,7 @@
     }
     if (r && !whole) {
       items.push(["uav", "aircraft at this window"]);
-      items.push(["fov", "field of view"]);
+      items.push(["fov", doc.field_of_view ? "field of view" : "reach of a window's plan"]);
     }
     const g = el("g", { class: "legend" }, svg);
     const lh = 18;
@@ -784,7 +807,7 @@
       if (cls === "seg") {
         el("line", { x1: x + 8, y1: yy, x2: x + 20, y2: yy, stroke: speedColour(0.1), class: "seg" }, g);
         el("line", { x1: x + 20, y1: yy, x2: x + 32, y2: yy, stroke: speedColour(0.9), class: "seg" }, g);
-      } else if (cls === "lookahead" || cls === "fk-path") {
+      } else if (cls === "lookahead" || cls === "fk-path" || cls === "backup") {
         el("line", { x1: x + 8, y1: yy, x2: x + 32, y2: yy, class: cls }, g);
       } else if (cls === "goal") {
         el("path", { d: starPath(x + 20, yy, 7, 3), class: cls }, g);
