@@ -132,11 +132,16 @@ def plot_mission(
                         f"{t:.0f} s", p, xytext=(4, -9), textcoords="offset points", fontsize=7,
                         color="#7a1c15", fontweight="bold", zorder=8,
                     )  # fmt: skip
+    backup = list(result.get("backup") or [])
+    if backup:  # what a mission that did not arrive is left on, as the viewer draws it
+        pts = [p for s in backup for p in _curve(s)]
+        ax.plot(*zip(*pts, strict=True), ls=(0, (3, 3)), lw=1.4, color="#b2182b", zorder=5, label="backup")
     ax.plot(*start, "o", ms=6, color="#111418", zorder=9, label="start")
     ax.plot(*goal, "*", ms=12, color="#f2c200", mec="#111418", mew=0.8, zorder=9, label="goal")
 
-    xs = [0.0, 100.0, start[0], goal[0]] + [p[0] for s in segments for p in s["control_points"]]
-    ys = [0.0, 100.0, start[1], goal[1]] + [p[1] for s in segments for p in s["control_points"]]
+    drawn = segments + backup
+    xs = [0.0, 100.0, start[0], goal[0]] + [p[0] for s in drawn for p in s["control_points"]]
+    ys = [0.0, 100.0, start[1], goal[1]] + [p[1] for s in drawn for p in s["control_points"]]
     ax.set_xlim(min(xs) - 5, max(xs) + 5)
     ax.set_ylim(min(ys) - 5, max(ys) + 5)
     ax.set_aspect("equal")
