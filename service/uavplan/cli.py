@@ -87,7 +87,7 @@ def summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     left = f"{len(backup)} segments, closed lap of {result.get('backup_lap', 0)}" if backup else "-"
     low, peak = speed_range(result.get("segments", []))
     return [
-        ("scenario", str(result.get("name", "-"))),
+        ("scenario", str(result.get("name") or "-")),
         ("mode", str(result.get("mode", "-"))),
         ("objective", str(result.get("objective", "-"))),
         ("status", str(result.get("status"))),
