@@ -537,10 +537,16 @@ def markdown(res: dict[str, Any]) -> str:
     ]
     a(_table(hdr, [trow(r) for r in s4["table1"]]))
     a("")
+    instantaneous = res["uavplan_defaults"]["limits"].get("instantaneous_speed_limits", False)
     a(
         "Flight time is a whole number of 1 s segments, so time differences come in steps of one "
-        "segment. `instantaneous_speed_limits` is off (the paper's default): `max_length` bounds the "
-        "mean speed of a segment, not its peak."
+        + (
+            "segment. `instantaneous_speed_limits` is on (the planner's default in this run): the speed "
+            "at every instant lies within [`min_length`, `max_length`] / `segment_time`."
+            if instantaneous
+            else "segment. `instantaneous_speed_limits` is off (the paper's method, and the planner's "
+            "default in this run): `max_length` bounds the mean speed of a segment, not its peak."
+        )
     )
     a("")
     a("Table 2 analogue: one static paper field (seed 1), each objective.")
@@ -654,9 +660,11 @@ def guidance_section(res: dict[str, Any], a: Callable[[str], None]) -> None:
         "both modes finish; *p50 ratio* is guided / paper of the median window time, same run. "
         "`shortest_path+hold` also turns on the room-to-hold preference (`room_to_hold`: prefer plans "
         "that end with a clear holding circle), and `shortest_path+notail` turns the viability tail off "
-        "(`viability_tail: 0`; the default 1 makes each window also find one more flyable, unscored "
-        "segment beyond its m, so it does not end where no next window can go on); the other modes "
-        f"run at the defaults (viability tail {res['uavplan_defaults'].get('viability_tail', 0)})."
+        "(`viability_tail: 0`; a tail of n makes each window also find n more flyable, unscored "
+        "segments beyond its m, so that it does not end where no next window can go on); the other modes "
+        f"run at the defaults (viability tail {res['uavplan_defaults'].get('viability_tail', 0)}"
+        + _backups(res["uavplan_defaults"])
+        + ")."
     )
     a("")
     rows = []
@@ -977,6 +985,16 @@ HEADLINE_START = "<!-- headline:start -->"
 HEADLINE_END = "<!-- headline:end -->"
 
 
+def _backups(defaults: dict[str, Any]) -> str:
+    """How a run's defaults set backups, for the run descriptions; nothing for a run from before
+    backups (issue 17), whose planner had none."""
+    if "backup" not in defaults:
+        return ""
+    if not defaults["backup"]:
+        return ", backups off"
+    return f", backups on with a {defaults.get('hold_horizon', 0):g} s hold horizon"
+
+
 def headline_table(res: dict[str, Any]) -> str:
     """The README's one table of measured figures: study 1 at the planner's defaults (start
     policy, segments per window), per objective, and study 4's gap to full knowledge."""
@@ -1020,8 +1038,9 @@ def headline_table(res: dict[str, Any]) -> str:
             ),
             "",
             f"Defaults (`{pol}`, m = {m}, guidance `{d.get('guidance', 'paper')}`, viability tail "
-            f"{d.get('viability_tail', 0)}); {m_['nproc']} shared cores, git {m_['git_commit']}, "
-            f"{m_['date_utc']}. Rendered from docs/benchmarks.json by `python -m bench render`.",
+            f"{d.get('viability_tail', 0)}{_backups(d)}); {m_['nproc']} shared cores, "
+            f"git {m_['git_commit']}, {m_['date_utc']}. Rendered from docs/benchmarks.json by "
+            "`python -m bench render`.",
         ]
     )
 
