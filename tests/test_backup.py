@@ -286,6 +286,8 @@ def test_without_backups_there_is_none() -> None:
     assert r.backup.control_points.shape == (0, 3, 2) and r.backup.sample_count(10) == 0
     on = uavplan.plan_window(state, [300.0, 0.0])
     assert on.backup.control_points.shape[0] > 0 and on.backup_lap >= 3
+    # The backup is a path like the result itself: the same getters and sampling.
+    assert isinstance(on.backup, uavplan.PlannedPath) and isinstance(on, uavplan.PlannedPath)
 
 
 def test_the_backup_samples_carry_on_from_the_plan() -> None:

@@ -2,7 +2,8 @@
 
 The planning core is Rust (``uavplan._core``); this package is a thin layer
 that turns Python values into the core's documents. The results
-(``WindowResult``, ``MissionResult``, with numpy getters) and the exceptions
+(``WindowResult``, ``MissionResult``, with numpy getters, and the
+``PlannedPath`` that each result is and its ``backup`` is) and the exceptions
 are the core's own classes. Units: metres, seconds, m/s, joules.
 """
 
@@ -25,6 +26,7 @@ from uavplan._core import (
     InfeasibleError,
     InvalidInputError,
     MissionResult,
+    PlannedPath,
     Planner,
     PlanningError,
     SolverError,
@@ -39,6 +41,7 @@ __all__ = [
     "InvalidInputError",
     "Limits",
     "MissionResult",
+    "PlannedPath",
     "Planner",
     "PlanningError",
     "SolverError",
