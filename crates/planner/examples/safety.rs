@@ -70,7 +70,13 @@ fn main() {
             let r = plan_mission(&mission, None).expect("valid scenario");
             *tally.entry(format!("{:?}", r.status)).or_default() += 1;
             if std::env::var("SAFETY_EACH").is_ok() {
-                println!("  each {:?} {:?} {:.2} {}", sc.name, r.status, r.metrics.length, r.windows.len());
+                println!(
+                    "  each {:?} {:?} {:.2} {}",
+                    sc.name,
+                    r.status,
+                    r.metrics.length,
+                    r.windows.len()
+                );
             }
             if r.status == MissionStatus::ReachedGoal {
                 objective_sum += match objective {
