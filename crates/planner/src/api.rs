@@ -167,8 +167,10 @@ pub struct WindowRequestDoc {
     /// How long a backup must stay clear of the known moving obstacles, s
     /// (bounds: `bounds::HOLD_HORIZON`); at least one lap is checked.
     pub hold_horizon: f64,
-    /// The previous answer's look-ahead segments, `segments[1:]` (with its
-    /// tail, if any): the guess the window starts from.
+    /// The previous answer's look-ahead segments: the guess the window
+    /// starts from. Send `segments[1:backup_follows]` (no tail) when the
+    /// answer had a backup, so that with `warm_start_backup` they form the
+    /// commitment a `continue` answer flies on; else `segments[1:]`.
     pub warm_start: Option<Vec<SegmentDoc>>,
     /// The previous answer's `backup`. When the window finds no new plan
     /// and `warm_start` followed by this still verifies from `state`

@@ -16,7 +16,8 @@ pub struct Limits {
     /// The smallest turn radius anywhere on the path, m.
     pub min_turn_radius: f64,
     /// Also bound the instantaneous speed |B'(t)|/Δt to [V_min, V_max] along
-    /// every segment, not only its mean. Off by default, as in the paper.
+    /// every segment, not only its mean. On by default; the paper bounds only
+    /// the mean (false), and the paper reproductions use that.
     pub instantaneous_speed_limits: bool,
 }
 

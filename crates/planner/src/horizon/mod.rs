@@ -503,7 +503,7 @@ fn failure(
         "the time budget ran out before any start reached a feasible plan".to_string()
     } else {
         format!(
-            "none of {starts_tried} starting guesses converged to a plan that clears the {obstacles_in_view} obstacles in view within the flight limits"
+            "none of {starts_tried} starting guesses converged to a plan that clears the {obstacles_in_view} obstacles in view within the flight limits (and, with backups on and short of the goal, ends in a verified backup inside the sensed space)"
         )
     };
     let error = if deadline_reached {
