@@ -222,6 +222,9 @@ pub struct Patterns {
     limits: Limits,
     /// (N, shortest leg, longest leg), for each N whose interval is not empty.
     rows: Vec<(usize, f64, f64)>,
+    /// The pattern on the smallest circle, found once here because every
+    /// backup built aims for it: (leg, reach, sides of the pattern at that leg).
+    smallest: Option<(f64, f64, usize)>,
 }
 
 impl Patterns {
@@ -245,10 +248,21 @@ impl Patterns {
                 (lo <= hi).then_some((n, lo, hi))
             })
             .collect();
-        Patterns {
+        let mut patterns = Patterns {
             limits: *limits,
             rows,
-        }
+            smallest: None,
+        };
+        patterns.smallest = patterns
+            .rows
+            .iter()
+            .filter_map(|&(n, lo, _)| {
+                patterns
+                    .sides_for(lo)
+                    .map(|sides| (lo, extent(lo, n), sides))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        patterns
     }
 
     /// The fewest sides of a closed pattern with legs of length `leg`, if
@@ -268,11 +282,7 @@ impl Patterns {
     /// ρ (cos(π/N) + 1/cos(π/N)) / 2 at its middle). `None` when no closed
     /// pattern is flyable.
     pub fn smallest(&self) -> Option<(f64, f64)> {
-        self.rows
-            .iter()
-            .filter(|(_, lo, _)| self.sides_for(*lo).is_some())
-            .map(|&(n, lo, _)| (lo, extent(lo, n)))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+        self.smallest.map(|(leg, reach, _)| (leg, reach))
     }
 
     /// The next leg of the transition from leg `u`, turning to `side` (+1
@@ -318,8 +328,8 @@ impl Patterns {
         side: f64,
         straight: usize,
     ) -> Option<(Vec<Vec2>, usize)> {
-        let (target, smallest) = self.smallest()?;
-        let full = 2.0 * PI / self.sides_for(target)? as f64;
+        let (target, smallest, sides) = self.smallest?;
+        let full = 2.0 * PI / sides as f64;
         let mut legs = vec![last];
         for step in 0..=MAX_TRANSITION + straight {
             let u = *legs.last()?;
