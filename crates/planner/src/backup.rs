@@ -21,14 +21,17 @@
 //! the same velocity, and flying it again repeats it exactly. Against static
 //! obstacles one lap checked is therefore every lap checked.
 //!
-//! **The transition.** From the plan's last leg the backup turns and changes
-//! speed step by step until its leg admits a closed pattern, then closes it
-//! there. Each step is chosen so that its segment meets every limit; the
+//! **The transition.** From the plan's last leg the backup may first fly on
+//! for a few segments (straight, bending on as the plan bent, or toward
+//! where the guide heads), so that a plan in a gap too narrow to turn in
+//! can hold beyond it. It then turns and changes speed step by step until
+//! its leg admits a closed pattern, and closes it there. Each step is chosen so that its segment meets every limit; the
 //! whole chain, joined to the plan, is then checked again by `check_chain`,
 //! which shares no code with the construction.
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::check::{check_chain, Tolerance};
+use crate::guidance::GuideMap;
 use crate::horizon::{PlannerConfig, Segment, State};
 use crate::limits::Limits;
 use crate::obstacles::{Obstacle, ObstacleField};
@@ -304,7 +307,7 @@ impl Patterns {
     /// the frame of the end heading (forward, left), and how far from that centre
     /// it reaches. The SCP steers by it; the backup is still verified exactly.
     pub fn loop_offset(&self, leg: Vec2, side: f64) -> Option<(Vec2, f64)> {
-        let (legs, lap_start) = self.backup_legs(leg, side, 0)?;
+        let (legs, lap_start) = self.backup_legs(&[leg], side)?;
         let lap_len = legs.len() - 1 - lap_start;
         let segments = chain_from_legs(Vec2::zeros(), &legs, 0.0, 1.0);
         let lap = &segments[lap_start..];
@@ -317,38 +320,27 @@ impl Patterns {
         ))
     }
 
-    /// The legs after `last`: `straight` unturned ones first, then a
-    /// transition toward the smallest pattern's legs until a closed pattern
-    /// fits, then one lap of it, and the index of the lap's first leg pair.
-    /// `None` when the transition finds no flyable step or does not close
-    /// in time.
-    pub(crate) fn backup_legs(
-        &self,
-        last: Vec2,
-        side: f64,
-        straight: usize,
-    ) -> Option<(Vec<Vec2>, usize)> {
+    /// The legs after `prefix` (the plan's last leg, then any legs the
+    /// backup flies before it turns): a transition toward the smallest
+    /// pattern's legs until a closed pattern fits, then one lap of it, and
+    /// the index of the lap's first leg pair. `None` when the transition
+    /// finds no flyable step or does not close in time.
+    pub(crate) fn backup_legs(&self, prefix: &[Vec2], side: f64) -> Option<(Vec<Vec2>, usize)> {
         let (target, smallest, sides) = self.smallest?;
         let full = 2.0 * PI / sides as f64;
-        let mut legs = vec![last];
-        for step in 0..=MAX_TRANSITION + straight {
+        let mut legs = prefix.to_vec();
+        for _ in 0..=MAX_TRANSITION {
             let u = *legs.last()?;
-            if step >= straight {
-                let small = |&n: &usize| extent(u.norm(), n) <= CLOSE_WITHIN * smallest;
-                if let Some(n) = self.sides_for(u.norm()).filter(small) {
-                    let transition = legs.len() - 1;
-                    for _ in 0..n {
-                        let next = turned(*legs.last()?, side * 2.0 * PI / n as f64);
-                        legs.push(next);
-                    }
-                    return Some((legs, transition));
+            let small = |&n: &usize| extent(u.norm(), n) <= CLOSE_WITHIN * smallest;
+            if let Some(n) = self.sides_for(u.norm()).filter(small) {
+                let transition = legs.len() - 1;
+                for _ in 0..n {
+                    let next = turned(*legs.last()?, side * 2.0 * PI / n as f64);
+                    legs.push(next);
                 }
+                return Some((legs, transition));
             }
-            let next = if step < straight && legs_fit(u, u, &self.limits) {
-                u
-            } else {
-                self.next_leg(u, side, target, full)?
-            };
+            let next = self.next_leg(u, side, target, full)?;
             legs.push(next);
         }
         None
@@ -372,50 +364,175 @@ fn chain_from_legs(start: Vec2, legs: &[Vec2], t0: f64, dt: f64) -> Vec<Segment>
         .collect()
 }
 
-/// Every shape of backup tried after a plan, in order: turning either way,
-/// at once or after one or two straight segments.
-const SHAPES: [(f64, usize); 6] = [
-    (1.0, 0),
-    (-1.0, 0),
-    (1.0, 1),
-    (-1.0, 1),
-    (1.0, 2),
-    (-1.0, 2),
-];
+/// The most segments a backup flies on before it turns into its pattern.
+const MAX_PREFIX: usize = 4;
+
+/// How a backup flies on before it turns: the more ways tried, the more
+/// often a plan through clutter finds a backup beyond a gap rather than
+/// none in front of it.
+#[derive(Debug, Clone, Copy)]
+enum Prefix {
+    /// Unturned legs, at the plan's last speed.
+    Straight,
+    /// Legs turned as the plan's last segment turned, bending on with it.
+    Follow,
+    /// Legs turned toward where the guide heads from the leg's start, as
+    /// sharply as the limits allow: through a gap the shortest path takes,
+    /// to room beyond it.
+    Pursue,
+}
+
+impl Prefix {
+    /// The leg after `u`, starting at `at`, for a plan whose last segment
+    /// turned by `bend`; `None` when no such leg fits the limits.
+    fn next(
+        self,
+        u: Vec2,
+        at: Vec2,
+        bend: f64,
+        guide: Option<&GuideMap>,
+        limits: &Limits,
+    ) -> Option<Vec2> {
+        let fits = |v: Vec2| legs_fit(u, v, limits).then_some(v);
+        match self {
+            Prefix::Straight => fits(u),
+            Prefix::Follow => fits(turned(u, bend)),
+            Prefix::Pursue => {
+                let aim = guide?.aim(at, 2.0 * u.norm(), 1.5 * limits.min_turn_radius)?;
+                let d = aim - at;
+                let angle = crate::bezier::cross(&u, &d).atan2(u.dot(&d));
+                [1.0, 0.75, 0.5, 0.25]
+                    .iter()
+                    .find_map(|f| fits(turned(u, f * angle)))
+            }
+        }
+    }
+}
 
 /// The first backup after `last` (the plan's last segment, ending at
-/// `end_time`) that `check` verifies, turning first to the side the plan
-/// was turning; `None` when none does.
+/// `end_time`) that `check` verifies; `None` when none does. Tried in
+/// order: turning at once, toward the side the plan was turning and then
+/// the other, then after flying on 1 to `MAX_PREFIX` segments straight or
+/// bending on, each way tried only while its legs stay flyable, clear of the
+/// static obstacles and inside the sensed space.
 pub fn find_backup(
     last: &QuadBezier,
     end_time: f64,
     patterns: &Patterns,
     check: &BackupCheck,
+    guide: Option<&GuideMap>,
 ) -> Option<Backup> {
     let (first, leg) = last.legs();
-    if leg.norm() < 1e-9 {
+    if leg.norm() < 1e-9 || first.norm() < 1e-9 {
         return None;
     }
-    let turning = if crate::bezier::cross(&first, &leg) < 0.0 {
-        -1.0
-    } else {
-        1.0
+    let bend = crate::bezier::cross(&first, &leg).atan2(first.dot(&leg));
+    let turning = if bend < 0.0 { -1.0 } else { 1.0 };
+    let closes = |prefix: &[Vec2]| {
+        [turning, -turning]
+            .into_iter()
+            .find_map(|side| closed_backup(last, end_time, prefix, side, patterns, check))
     };
-    let dt = patterns.limits.segment_time;
-    SHAPES.iter().find_map(|&(side, straight)| {
-        let (legs, lap_start) = patterns.backup_legs(leg, side * turning, straight)?;
-        let mut backup = Backup {
-            follows: 0,
-            segments: chain_from_legs(last.p[2], &legs, end_time, dt),
-            lap_start,
-            lap_len: legs.len() - 1 - lap_start,
-        };
-        while backup.segments.last()?.end_time() - end_time < check.horizon {
-            let lap = backup.next_lap();
-            backup.segments.extend(lap);
-        }
-        verified(last, &backup, &patterns.limits, check).then_some(backup)
+    let kinds = [Prefix::Straight, Prefix::Follow, Prefix::Pursue];
+    let mut prefixes = kinds.map(|p| {
+        (
+            p,
+            vec![leg],
+            guide.is_some() || !matches!(p, Prefix::Pursue),
+        )
+    });
+    closes(&[leg]).or_else(|| {
+        (1..=MAX_PREFIX).find_map(|_| {
+            prefixes.iter_mut().find_map(|(kind, legs, open)| {
+                *open = *open && extend_prefix(last, legs, *kind, bend, patterns, check, guide);
+                open.then(|| closes(legs)).flatten()
+            })
+        })
     })
+}
+
+/// The first backup that flies on along `path` (segments joined to `last`
+/// with C1, at the same duration) for as few of them as possible, then
+/// closes, that `check` verifies. An oracle for measurement: whether a
+/// known path could have been flown under the backup rule, with the way on
+/// that it took itself as the backup's prefix.
+pub fn backup_along(
+    last: &QuadBezier,
+    path: &[QuadBezier],
+    end_time: f64,
+    patterns: &Patterns,
+    check: &BackupCheck,
+) -> Option<Backup> {
+    let mut legs = vec![last.legs().1];
+    (0..=path.len()).find_map(|j| {
+        if j > 0 {
+            legs.push(path[j - 1].legs().1);
+        }
+        [1.0, -1.0]
+            .into_iter()
+            .find_map(|side| closed_backup(last, end_time, &legs, side, patterns, check))
+    })
+}
+
+/// Extends `legs` by one leg of `kind`; false when that segment breaks a
+/// limit, meets a static obstacle or leaves the sensed space, so that no
+/// longer prefix of this kind is worth trying.
+fn extend_prefix(
+    last: &QuadBezier,
+    legs: &mut Vec<Vec2>,
+    kind: Prefix,
+    bend: f64,
+    patterns: &Patterns,
+    check: &BackupCheck,
+    guide: Option<&GuideMap>,
+) -> bool {
+    let Some(&u) = legs.last() else {
+        return false;
+    };
+    let at = chain_from_legs(last.p[2], legs, 0.0, 1.0)
+        .last()
+        .map_or(last.p[2], |s| s.curve.p[2]);
+    let Some(next) = kind.next(u, at, bend, guide, &patterns.limits) else {
+        return false;
+    };
+    legs.push(next);
+    let Some(curve) = chain_from_legs(last.p[2], legs, 0.0, 1.0)
+        .pop()
+        .map(|s| s.curve)
+    else {
+        return false;
+    };
+    check.sensed.contains(&curve, 4)
+        && check
+            .obstacles
+            .iter()
+            .filter(|o| o.is_static())
+            .all(|o| o.clearance(&curve, 0.0, 1.0) >= 0.0)
+}
+
+/// The backup that flies `prefix` after `last`, then turns to `side` into
+/// its pattern, if it is flyable and `check` verifies it.
+fn closed_backup(
+    last: &QuadBezier,
+    end_time: f64,
+    prefix: &[Vec2],
+    side: f64,
+    patterns: &Patterns,
+    check: &BackupCheck,
+) -> Option<Backup> {
+    let (legs, lap_start) = patterns.backup_legs(prefix, side)?;
+    let dt = patterns.limits.segment_time;
+    let mut backup = Backup {
+        follows: 0,
+        segments: chain_from_legs(last.p[2], &legs, end_time, dt),
+        lap_start,
+        lap_len: legs.len() - 1 - lap_start,
+    };
+    while backup.segments.last()?.end_time() - end_time < check.horizon {
+        let lap = backup.next_lap();
+        backup.segments.extend(lap);
+    }
+    verified(last, &backup, &patterns.limits, check).then_some(backup)
 }
 
 /// The exact check of a backup: joined to `last` with C1, every segment
@@ -516,7 +633,7 @@ mod tests {
                     "the test's last segment must be flyable"
                 );
                 let last = QuadBezier::new(Vec2::zeros(), a, a + b);
-                let found = find_backup(&last, 3.0, &patterns, &open(1e6));
+                let found = find_backup(&last, 3.0, &patterns, &open(1e6), None);
                 let backup =
                     found.unwrap_or_else(|| panic!("no backup at {speed} m/s, bend {bend}"));
                 assert!(backup.segments.last().unwrap().end_time() >= 13.0);
@@ -531,8 +648,8 @@ mod tests {
         let patterns = Patterns::new(&l);
         let last = QuadBezier::new(Vec2::zeros(), Vec2::new(5.5, 0.0), Vec2::new(11.0, 0.0));
         // Ending near the edge of what was seen, heading out: no room.
-        assert!(find_backup(&last, 0.0, &patterns, &open(14.0)).is_none());
-        assert!(find_backup(&last, 0.0, &patterns, &open(60.0)).is_some());
+        assert!(find_backup(&last, 0.0, &patterns, &open(14.0), None).is_none());
+        assert!(find_backup(&last, 0.0, &patterns, &open(60.0), None).is_some());
         // A wall of circles across the way, too close to turn before it.
         let wall = |x: f64| -> Vec<Obstacle> {
             (-12..=12)
@@ -544,14 +661,14 @@ mod tests {
             obstacles: &near,
             ..open(1e6)
         };
-        assert!(find_backup(&last, 0.0, &patterns, &check).is_none());
+        assert!(find_backup(&last, 0.0, &patterns, &check, None).is_none());
         // Farther off, a backup turns in front of it and clears every circle.
         let far = wall(45.0);
         let check = BackupCheck {
             obstacles: &far,
             ..open(1e6)
         };
-        let b = find_backup(&last, 0.0, &patterns, &check).expect("room to turn");
+        let b = find_backup(&last, 0.0, &patterns, &check, None).expect("room to turn");
         for s in &b.segments {
             for o in &far {
                 assert!(o.clearance(&s.curve, s.start_time, s.duration) >= 0.0);
@@ -560,11 +677,44 @@ mod tests {
     }
 
     #[test]
+    fn a_backup_flies_on_through_a_corridor_too_narrow_to_turn_in() {
+        let l = limits(true);
+        let patterns = Patterns::new(&l);
+        let last = QuadBezier::new(Vec2::zeros(), Vec2::new(5.5, 0.0), Vec2::new(11.0, 0.0));
+        // Walls 14 m apart between their edges, 47 m long: the smallest
+        // pattern is wider, so the only way to hold is beyond the far end,
+        // more than two segments on.
+        let walls: Vec<Obstacle> = (0..=15)
+            .flat_map(|k| {
+                let x = 3.0 * k as f64;
+                [9.0, -9.0].map(|y| Obstacle::fixed(Vec2::new(x, y), 2.0))
+            })
+            .collect();
+        let check = BackupCheck {
+            obstacles: &walls,
+            ..open(1e6)
+        };
+        let b = find_backup(&last, 0.0, &patterns, &check, None).expect("room beyond the walls");
+        assert!(b.lap_start >= 3, "it flies on before it turns");
+        for s in &b.segments {
+            for o in &walls {
+                assert!(o.clearance(&s.curve, s.start_time, s.duration) >= 0.0);
+            }
+        }
+        // Seen only to 40 m, the space beyond the walls is unknown.
+        let short = BackupCheck {
+            obstacles: &walls,
+            ..open(40.0)
+        };
+        assert!(find_backup(&last, 0.0, &patterns, &short, None).is_none());
+    }
+
+    #[test]
     fn a_mover_that_crosses_the_pattern_later_is_seen_by_the_check() {
         let l = limits(true);
         let patterns = Patterns::new(&l);
         let last = QuadBezier::new(Vec2::zeros(), Vec2::new(5.5, 0.0), Vec2::new(11.0, 0.0));
-        let clear = find_backup(&last, 0.0, &patterns, &open(1e6)).unwrap();
+        let clear = find_backup(&last, 0.0, &patterns, &open(1e6), None).unwrap();
         // A mover that reaches the first lap's centre 8 s after the plan ends.
         let (centre, _) = bounding_disk(&[clear.segments[0].curve]);
         let mover = [Obstacle::moving(

@@ -5,7 +5,8 @@
 use super::{StartKind, StartReport};
 use crate::backup::{find_backup, Backup, BackupCheck, Patterns};
 use crate::bezier::{QuadBezier, Vec2};
-use crate::scp::{ScpStats, Solver, WindowProblem};
+use crate::scp::{ScpOutcome, ScpStats, Solver, WindowProblem};
+use std::cell::RefCell;
 use std::time::Instant;
 
 /// Whether the chain ends where the aircraft could hold: a circle of the
@@ -109,13 +110,8 @@ impl<'a> Search<'a> {
                 self.deadline_reached = true;
                 return;
             }
-            let outcome = Solver::new(problem).receding().run(z0, self.deadline);
+            let (outcome, backup) = self.run(problem, z0);
             self.stats.absorb(&outcome.stats);
-            let backup = outcome
-                .verdict
-                .is_feasible()
-                .then(|| self.backup_after(problem, &outcome.curves))
-                .flatten();
             // A receding plan without a verified backup is not one to fly.
             let feasible = outcome.verdict.is_feasible()
                 && (problem.terminal || self.backup.is_none() || backup.is_some());
@@ -160,6 +156,30 @@ impl<'a> Search<'a> {
         }
     }
 
+    /// One SCP run from `z0`, and the verified backup of its plan. With
+    /// backups on, the run's early stop settles only on an iterate that has
+    /// one, which is kept rather than searched for again.
+    fn run(&self, problem: &WindowProblem, z0: Vec<f64>) -> (ScpOutcome, Option<Backup>) {
+        let solver = Solver::new(problem).receding();
+        if self.backup.is_none() || problem.terminal {
+            return (solver.run(z0, self.deadline), None);
+        }
+        let found: RefCell<Option<(Vec<QuadBezier>, Backup)>> = RefCell::new(None);
+        let backed = |curves: &[QuadBezier]| {
+            let backup = self.backup_after(problem, curves);
+            let ok = backup.is_some();
+            *found.borrow_mut() = backup.map(|b| (curves.to_vec(), b));
+            ok
+        };
+        let outcome = solver.settling_only_when(&backed).run(z0, self.deadline);
+        let backup = match found.into_inner() {
+            Some((curves, backup)) if curves == outcome.curves => Some(backup),
+            _ if outcome.verdict.is_feasible() => self.backup_after(problem, &outcome.curves),
+            _ => None,
+        };
+        (outcome, backup)
+    }
+
     /// The verified backup of a receding chain that passed the exact check,
     /// branching off as late as one verifies: after its last segment, else
     /// after an earlier one. Only the first segment is flown before the
@@ -171,8 +191,14 @@ impl<'a> Search<'a> {
         let dt = problem.limits.segment_time;
         (1..=curves.len()).rev().find_map(|k| {
             let end_time = problem.start_time + k as f64 * dt;
-            find_backup(&curves[k - 1], end_time, &spec.patterns, &spec.check)
-                .map(|b| Backup { follows: k, ..b })
+            find_backup(
+                &curves[k - 1],
+                end_time,
+                &spec.patterns,
+                &spec.check,
+                problem.guide,
+            )
+            .map(|b| Backup { follows: k, ..b })
         })
     }
 }

@@ -84,12 +84,19 @@ pub(super) struct Committed {
     backup_from: usize,
     /// The chain's last segment may be short (an arrival's fallback).
     short_last: bool,
+    /// The whole plan after the segment flown last, also past where the
+    /// backup branches off: the next window's warm start. The plan's later
+    /// segments passed the exact check, so shifted on they are a guess the
+    /// SCP settles from in a step or two; the backup alone would only curl
+    /// up.
+    look_ahead: Vec<Segment>,
 }
 
 impl Committed {
     /// A window's plan, its first segment about to be flown.
     fn from_plan(plan: &WindowPlan) -> Self {
         let mut chain = [plan.segments.clone(), plan.tail.clone()].concat();
+        let look_ahead = plan.segments.get(1..).unwrap_or_default().to_vec();
         if let Some(b) = &plan.backup {
             chain.truncate(b.follows);
         }
@@ -107,22 +114,25 @@ impl Committed {
             lap_from,
             backup_from,
             short_last: plan.short_last,
+            look_ahead,
         }
     }
 
-    /// The rest of the plan after the segment flown last: a warm start for
-    /// the next window, which would only curl up along the backup.
+    /// The rest of the plan after the segment flown last: the next
+    /// window's warm start.
     fn plan_rest(&self) -> &[Segment] {
-        &self.chain[1..self.backup_from.max(1)]
+        &self.look_ahead
     }
 
     /// The commitment one segment later: `None` when nothing is left to fly.
     fn advanced(&self) -> Option<Committed> {
         let mut next = Committed {
             chain: self.chain[1..].to_vec(),
+            lap_len: self.lap_len,
             lap_from: self.lap_from.saturating_sub(1),
             backup_from: self.backup_from.saturating_sub(1),
-            ..*self
+            short_last: self.short_last,
+            look_ahead: self.look_ahead.get(1..).unwrap_or_default().to_vec(),
         };
         // The pattern repeats: keep at least one whole lap ahead.
         if self.lap_len > 0 && next.chain.len() < 1 + self.lap_len {

@@ -439,11 +439,21 @@ impl Linearization {
     }
 }
 
+/// A test an iterate that passes the exact check must also pass for a
+/// receding run to settle on it (`Solver::settling_only_when`).
+pub type WillDo<'f> = dyn Fn(&[QuadBezier]) -> bool + 'f;
+
+/// Feasible iterates `Solver::will_do` may refuse before a run gives up.
+const MAX_REFUSED_SETTLES: usize = 2;
+
 /// The SCP of one window: built once per problem, then `run` from a start.
 pub struct Solver<'p, 'a> {
     cx: Context<'p, 'a>,
     stats: ScpStats,
     receding: bool,
+    /// What else the early stop asks of an iterate that passes the exact
+    /// check; `None` asks nothing.
+    will_do: Option<&'p WillDo<'p>>,
 }
 
 /// Where a run stands between iterations.
@@ -456,6 +466,8 @@ struct Search {
     violations: Vec<f64>,
     /// The exact check of the iterate the early stop accepted, reused.
     settled: Option<Verdict>,
+    /// Iterates that passed the exact check but that `Solver::will_do` refused.
+    refused: usize,
 }
 
 impl Search {
@@ -483,6 +495,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             cx: Context::new(problem),
             stats: ScpStats::default(),
             receding: false,
+            will_do: None,
         }
     }
 
@@ -491,6 +504,16 @@ impl<'p, 'a> Solver<'p, 'a> {
     /// applies. Full-knowledge solves leave it off.
     pub fn receding(mut self) -> Self {
         self.receding = true;
+        self
+    }
+
+    /// The early stop settles only on an iterate that `will_do` also
+    /// accepts, such as one after which a verified backup exists: stopping
+    /// at one that passes the exact check but has none would give the
+    /// start up, while the next steps, steered toward room to hold, often
+    /// find one.
+    pub fn settling_only_when(mut self, will_do: &'p WillDo<'p>) -> Self {
+        self.will_do = Some(will_do);
         self
     }
 
@@ -581,6 +604,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             accepted: 0,
             violations: Vec::new(),
             settled: None,
+            refused: 0,
         };
         for _ in 0..s.max_iterations {
             if deadline.is_some_and(|d| Instant::now() >= d) {
@@ -691,8 +715,16 @@ impl<'p, 'a> Solver<'p, 'a> {
         {
             let check = p.verify(&search.curves);
             if check.violations.is_empty() {
-                search.settled = Some(check);
-                return false;
+                if self.will_do.is_none_or(|ok| ok(&search.curves)) {
+                    search.settled = Some(check);
+                    return false;
+                }
+                // Steps beyond a few rarely turn a plan without a backup
+                // into one with: the next start is the better bet.
+                search.refused += 1;
+                if search.refused > MAX_REFUSED_SETTLES {
+                    return false;
+                }
             }
         }
         true
