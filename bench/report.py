@@ -18,6 +18,7 @@ import uavplan
 from uavplan import scenarios
 
 from bench import studies_core as sc
+from bench import study_safety
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -628,6 +629,7 @@ def markdown(res: dict[str, Any]) -> str:
     a("")
     ompl_section(res, a)
     guidance_section(res, a)
+    study_safety.section(res, a, _table)
     a("## Not included")
     a("")
     if not (st.get("ompl") or {}).get("available"):
@@ -954,6 +956,7 @@ def run_all(out: Path, quick: bool = False, scenario_dir: Path | None = None) ->
     studies["figure7"] = sc.study_figure7(run, cfg)
     studies["ompl"] = sc.study_ompl(run, cfg, progress)
     studies["guidance"] = sc.study_guidance(run, cfg)
+    studies["safety"] = study_safety.study_safety(run, cfg)
     progress.close()
     mach["load_average_at_end"] = list(os.getloadavg())
 

@@ -193,6 +193,10 @@ def scenario(
     elif extra == PAPER_MODEL:
         doc["limits"] = {**doc["limits"], "instantaneous_speed_limits": False}
         doc["backup"] = False
+    elif extra == BEFORE_BACKUPS:
+        doc["limits"] = {**doc["limits"], "instantaneous_speed_limits": False}
+        doc["backup"] = False
+        doc["viability_tail"] = 1
     elif extra:
         raise ValueError(guidance)
     return doc
@@ -200,6 +204,10 @@ def scenario(
 
 #: The guidance suffix of the paper-reproduction runs (see `scenario`).
 PAPER_MODEL = "paper_model"
+
+#: The guidance suffix of the planner before issue 17: the paper's flight model and a
+#: viability tail of one segment (study 9).
+BEFORE_BACKUPS = "before"
 
 
 @dataclass
@@ -219,6 +227,8 @@ class Mission:
     max_speed: float
     control_points: np.ndarray = field(repr=False)
     full_knowledge: bool = False
+    window_outcomes: list[str] = field(default_factory=list)  # planned, flew_previous_plan, held, failed
+    window_solves: list[int] = field(default_factory=list)
     short_last: bool = False  # ended with the documented short arrival segment
     reroutes: int = 0  # corridors the stuck detector gave up
 
@@ -313,6 +323,8 @@ class Runner:
                 metrics=dict(res.metrics),
                 wall_s=wall,
                 window_ms=[float(w["wall_time_ms"]) for w in res.windows],
+                window_outcomes=[str(w["outcome"]) for w in res.windows],
+                window_solves=[int(w["solves"]) for w in res.windows],
                 starts_tried=sum(int(w.get("starts_tried", 0)) for w in res.windows),
                 violations=violations,
                 short_last=short_last,
@@ -886,6 +898,9 @@ def planned_units(cfg: Config) -> int:
         for kind, seeds in _guidance_sets(cfg, obj):
             for pol in POLICIES:
                 keys.update((kind, s, obj, pol, 3, False, g) for s in seeds for g in GUIDANCE)
+    from bench import study_safety  # imports this module: not at the top
+
+    keys |= study_safety.keys(cfg)
     ompl_units = cfg.ompl_fields if ompl_baseline.available() else 0
     keys = {k if len(k) == 7 else (*k, DEFAULT_GUIDANCE) for k in keys}
     return len(keys) + cfg.slsqp_fields + cfg.slsqp_rescued_fields + ompl_units
