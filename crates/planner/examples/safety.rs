@@ -7,11 +7,13 @@
 //!
 //! SAFETY_BACKUP, SAFETY_INST (0 or 1), SAFETY_WEIGHT (backup steering) and
 //! SAFETY_TAIL (viability tail) override the defaults; SAFETY_OBJ picks one
-//! objective.
+//! objective. SAFETY_FK=1 also plans every field with full knowledge, for
+//! each objective, and counts the fields where a receding objective
+//! arrived and full knowledge did not.
 //!
 //! Tune on the first seeds; report on seeds never tuned on (e.g. 10001).
 use planner::check::{check_chain, Tolerance};
-use planner::mission::{plan_mission, MissionStatus, WindowOutcome};
+use planner::mission::{plan_full_knowledge, plan_mission, Mission, MissionStatus, WindowOutcome};
 use planner::scenario::Scenario;
 use planner::{Objective, QuadBezier};
 
@@ -39,6 +41,7 @@ fn main() {
         "narrow" => narrow_dead_ends(),
         _ => (first..first + count).map(Scenario::paper_random).collect(),
     };
+    let mut receding_arrived = vec![false; scenarios.len()];
     let only = std::env::var("SAFETY_OBJ")
         .ok()
         .and_then(|o| Objective::parse(&o));
@@ -51,24 +54,11 @@ fn main() {
         let (mut starts, mut solves) = (0usize, 0usize);
         let mut window_ms = Vec::new();
         let mut objective_sum = 0.0;
-        for sc in &scenarios {
-            let mut mission = sc.mission();
-            mission.config.objective = objective;
-            let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-            if let Some(b) = env("SAFETY_BACKUP") {
-                mission.config.backup = b > 0.0;
-            }
-            if let Some(i) = env("SAFETY_INST") {
-                mission.config.limits.instantaneous_speed_limits = i > 0.0;
-            }
-            if let Some(w) = env("SAFETY_WEIGHT") {
-                mission.config.scp.backup_weight = w;
-            }
-            if let Some(t) = env("SAFETY_TAIL") {
-                mission.config.viability_tail = t as usize;
-            }
+        for (field, sc) in scenarios.iter().enumerate() {
+            let mission = configured(sc, objective);
             let r = plan_mission(&mission, None).expect("valid scenario");
             *tally.entry(format!("{:?}", r.status)).or_default() += 1;
+            receding_arrived[field] |= r.status == MissionStatus::ReachedGoal;
             if std::env::var("SAFETY_EACH").is_ok() {
                 println!(
                     "  each {:?} {:?} {:.2} {}",
@@ -131,4 +121,48 @@ fn main() {
             objective_sum / reached as f64
         );
     }
+    if std::env::var("SAFETY_FK").is_ok() {
+        full_knowledge(&scenarios, &receding_arrived, only);
+    }
+}
+
+/// `sc`'s mission for `objective`, with the environment's overrides.
+fn configured(sc: &Scenario, objective: Objective) -> Mission {
+    let mut mission = sc.mission();
+    mission.config.objective = objective;
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(b) = env("SAFETY_BACKUP") {
+        mission.config.backup = b > 0.0;
+    }
+    if let Some(i) = env("SAFETY_INST") {
+        mission.config.limits.instantaneous_speed_limits = i > 0.0;
+    }
+    if let Some(w) = env("SAFETY_WEIGHT") {
+        mission.config.scp.backup_weight = w;
+    }
+    if let Some(t) = env("SAFETY_TAIL") {
+        mission.config.viability_tail = t as usize;
+    }
+    mission
+}
+
+/// Full knowledge on every field and objective, against the receding runs.
+fn full_knowledge(scenarios: &[Scenario], receding_arrived: &[bool], only: Option<Objective>) {
+    let (mut compared, mut missed) = (0, Vec::new());
+    for (field, sc) in scenarios.iter().enumerate() {
+        let fk_arrived = [Objective::Length, Objective::Time, Objective::Energy]
+            .into_iter()
+            .filter(|o| only.is_none_or(|x| x == *o))
+            .map(|o| plan_full_knowledge(&configured(sc, o), None).expect("valid scenario"))
+            .map(|r| r.status == MissionStatus::ReachedGoal)
+            .collect::<Vec<bool>>();
+        if receding_arrived[field] {
+            compared += fk_arrived.len();
+            missed.extend(fk_arrived.iter().filter(|a| !**a).map(|_| sc.name.clone()));
+        }
+    }
+    println!(
+        "full knowledge: {} of {compared} (field, objective) pairs reached the goal where a receding objective did; missed: {missed:?}",
+        compared - missed.len()
+    );
 }

@@ -786,4 +786,43 @@ mod tests {
         let z = problem.decision_vector(&curves);
         assert!(Solver::new(&problem).polish(&z, &curves).is_none());
     }
+
+    #[test]
+    fn the_early_stop_settles_only_on_an_iterate_the_caller_accepts() {
+        // From a feasible guess that wanders off the goal line, the receding
+        // run stops early on a feasible iterate before it has converged.
+        let (problem, mut curves) = straight_window(12.0);
+        curves[0].p[2].y += 2.0;
+        curves[1].p[0].y += 2.0;
+        curves[1].p[1].y += 4.0;
+        curves[1].p[2].y += 6.0;
+        let z = problem.decision_vector(&curves);
+        let free = Solver::new(&problem).receding().run(z.clone(), None);
+        assert!(free.verdict.is_feasible());
+        let asked = std::cell::Cell::new(0);
+        let accept_all = |_: &[QuadBezier]| {
+            asked.set(asked.get() + 1);
+            true
+        };
+        let same = Solver::new(&problem)
+            .receding()
+            .settling_only_when(&accept_all)
+            .run(z.clone(), None);
+        assert!(asked.get() >= 1, "the early stop asked");
+        assert_eq!(same.curves, free.curves);
+        assert_eq!(same.stats.iterations, free.stats.iterations);
+        // Refusing every iterate, it asks again after further steps and
+        // gives up after a few refusals, never settling on a refused one.
+        let refused = std::cell::Cell::new(0);
+        let refuse_all = |_: &[QuadBezier]| {
+            refused.set(refused.get() + 1);
+            false
+        };
+        let out = Solver::new(&problem)
+            .receding()
+            .settling_only_when(&refuse_all)
+            .run(z, None);
+        assert!(refused.get() >= 1 && refused.get() <= MAX_REFUSED_SETTLES + 1);
+        assert!(out.stats.iterations >= free.stats.iterations);
+    }
 }
