@@ -429,12 +429,10 @@ def latencies(run: Runner, kind: str, obj: str, pol: str, m: int = 3) -> list[fl
 
 
 def _baseline_row(label: str, runs: list[tuple[dict[str, Any], Any]]) -> dict[str, Any]:
+    """One baseline variant's row; a run's report is None when it has no path."""
     lat = [w["wall_time_s"] * 1e3 for r, _ in runs for w in r["windows"]]
-    clipped = [
-        r
-        for r, rep in runs
-        if r["segments"] and rep.min_clearance < -1e-6  # beyond its own 1e-6 feasibility tolerance
-    ]
+    reports = [rep for _, rep in runs if rep is not None]
+    clipped = [rep for rep in reports if rep.min_clearance < -1e-6]  # beyond its own 1e-6 tolerance
     return {
         "planner": label,
         "missions": len(runs),
@@ -443,11 +441,11 @@ def _baseline_row(label: str, runs: list[tuple[dict[str, Any], Any]]) -> dict[st
         "windows": len(lat),
         "window_ms_p50": med(lat),
         "window_ms_p95": pct(lat, 95),
-        "missions_with_violations": sum(1 for _, rep in runs if rep.violations),
-        "violations": sum(len(rep.violations) for _, rep in runs),
+        "missions_with_violations": sum(1 for rep in reports if rep.violations),
+        "violations": sum(len(rep.violations) for rep in reports),
         "paths_with_segments": sum(1 for r, _ in runs if r["segments"]),
         "paths_clipping_between_samples": len(clipped),
-        "worst_clip_m": min((rep.min_clearance for r, rep in runs if r["segments"]), default=None),
+        "worst_clip_m": min((rep.min_clearance for rep in reports), default=None),
         "length_median_m_arrived": med(
             sum(_seg_len(s["control_points"]) for s in r["segments"]) for r, _ in runs if r["arrived"]
         ),
@@ -500,9 +498,11 @@ def study_slsqp(run: Runner, cfg: Config, progress: Progress | None = None) -> d
     for label, extra, vseeds in variants:
         runs = []
         for s in vseeds:
-            doc = scenario("paper", s, "length")
+            # The paper's flight model, as our rows of this study fly it.
+            doc = scenario("paper", s, "length", guidance=PAPER_MODEL_GUIDANCE)
             r = slsqp_plan_mission(doc, BaselineConfig(extra_starts=extra, max_windows=cfg.slsqp_max_windows))
-            rep = verify_mission(r, doc, check_goal=r["arrived"])
+            # A baseline whose first window fails has no path to verify.
+            rep = verify_mission(r, doc, check_goal=r["arrived"]) if r["segments"] else None
             runs.append((r, rep))
             per_field.append(
                 {
@@ -511,8 +511,8 @@ def study_slsqp(run: Runner, cfg: Config, progress: Progress | None = None) -> d
                     "status": r["status"],
                     "windows": len(r["windows"]),
                     "wall_s": r["total_wall_time_s"],
-                    "verifier_min_clearance": rep.min_clearance if r["segments"] else None,
-                    "violations": rep.violations[:5],
+                    "verifier_min_clearance": rep.min_clearance if rep else None,
+                    "violations": rep.violations[:5] if rep else [],
                 }
             )
             if progress is not None:
