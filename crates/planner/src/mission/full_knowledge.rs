@@ -26,7 +26,9 @@ pub fn plan_full_knowledge(
     let began = Instant::now();
     mission.validate()?;
     let inflated = mission.inflated_obstacles();
-    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated).into_iter().collect();
+    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated, deadline)
+        .into_iter()
+        .collect();
     let receding = plan_mission(mission, deadline)?;
     let rh_curves: Vec<QuadBezier> = receding.segments.iter().map(|s| s.curve).collect();
     if receding.reached_goal() {
@@ -57,8 +59,13 @@ pub fn plan_full_knowledge(
 /// The shortest path around every static obstacle (grown by 1 m, so that
 /// the guess keeps off them), as straight segments of about ℓ_max·0.8
 /// steered along it: a guess whose points the SCP makes C1. `None` when no
-/// way round exists or it does not reach the goal within a generous count.
-fn guide_path(mission: &Mission, inflated: &[Obstacle]) -> Option<Vec<QuadBezier>> {
+/// way round exists, it does not reach the goal within a generous count, or
+/// its graph cannot be built by `deadline`.
+fn guide_path(
+    mission: &Mission,
+    inflated: &[Obstacle],
+    deadline: Option<Instant>,
+) -> Option<Vec<QuadBezier>> {
     let circles: Vec<Circle> = inflated
         .iter()
         .filter(|o| o.is_static())
@@ -67,7 +74,7 @@ fn guide_path(mission: &Mission, inflated: &[Obstacle]) -> Option<Vec<QuadBezier
             radius: o.radius + 1.0,
         })
         .collect();
-    let guide = GuideMap::new(mission.goal, circles);
+    let guide = GuideMap::build(mission.goal, circles, deadline)?;
     let limits = &mission.config.limits;
     let step = 0.5 * (limits.min_length + limits.max_length);
     let mut points = vec![mission.start];

@@ -454,6 +454,8 @@ pub struct Solver<'p, 'a> {
     /// What else the early stop asks of an iterate that passes the exact
     /// check; `None` asks nothing.
     will_do: Option<&'p WillDo<'p>>,
+    /// When the current run must stop, each solve included.
+    deadline: Option<Instant>,
 }
 
 /// Where a run stands between iterations.
@@ -496,6 +498,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             stats: ScpStats::default(),
             receding: false,
             will_do: None,
+            deadline: None,
         }
     }
 
@@ -595,6 +598,7 @@ impl<'p, 'a> Solver<'p, 'a> {
     /// Runs SCP from `z0` until the model predicts no further decrease, the
     /// trust region collapses, the iteration cap, or `deadline`.
     pub fn run(mut self, z0: Vec<f64>, deadline: Option<Instant>) -> ScpOutcome {
+        self.deadline = deadline;
         let p = self.cx.problem;
         let s = p.settings;
         let mut search = Search {

@@ -8,6 +8,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
 };
+use std::time::Instant;
 
 /// A subproblem being assembled. Variable layout: z | s (speed epigraphs of
 /// the length model) | ℓ_f (cost-to-go, unless the window is terminal) |
@@ -142,9 +143,13 @@ fn trust_region_rows(cx: &Context, at: &Iterate, trust: f64, sub: &mut Subproble
     }
 }
 
-fn settings() -> Option<DefaultSettings<f64>> {
+/// Clarabel's settings; `time_limit` (s) stops one solve at the caller's
+/// deadline, since a single subproblem over thousands of obstacles can take
+/// longer than a whole budget.
+fn settings(time_limit: f64) -> Option<DefaultSettings<f64>> {
     DefaultSettingsBuilder::default()
         .verbose(false)
+        .time_limit(time_limit)
         .max_iter(60)
         .presolve_enable(false)
         // The exact check, not the subproblem, certifies the plan, and the
@@ -184,7 +189,10 @@ impl Solver<'_, '_> {
         let rows = sub.rows;
         let amat = CscMatrix::new_from_triplets(rows.n, nx, rows.i, rows.j, rows.v);
         self.stats.max_rows = self.stats.max_rows.max(rows.n);
-        let settings = settings()?;
+        let left = self.deadline.map_or(f64::INFINITY, |d| {
+            d.saturating_duration_since(Instant::now()).as_secs_f64()
+        });
+        let settings = settings(left)?;
         self.stats.solves += 1;
         let mut solver = match DefaultSolver::new(&pmat, &qv, &amat, &rows.b, &rows.cones, settings)
         {
