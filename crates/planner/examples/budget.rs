@@ -1,9 +1,13 @@
-//! How long full knowledge and a receding mission take against their time
-//! budget on large random fields: each must answer at its deadline, a
-//! single solve included (Clarabel's own time limit stops one that would
-//! outlast it).
+//! How long full knowledge, a receding mission and one window take against
+//! their time budget on large random fields: each must answer at its
+//! deadline, a single solve included (Clarabel's own time limit stops one
+//! that would outlast it). A window reports how long it spent before
+//! giving up the guide (the shortest-path cost-to-go) when the guide's
+//! build could not finish in the budget: the build gives up as soon as
+//! its rate says so.
 //!
 //! `cargo run --release --example budget -- [obstacles] [budget ms] [repeats]`
+use planner::horizon::{plan_window, State, WindowRequest};
 use planner::mission::{plan_full_knowledge, plan_mission, Mission};
 use planner::obstacles::ObstacleField;
 use planner::scenario::Scenario;
@@ -41,6 +45,7 @@ fn main() {
     let repeats: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3);
     for seed in 1..=repeats {
         let mission = large_field(n, seed);
+        window(&mission, budget_ms);
         for (name, full) in [("mission", false), ("full_knowledge", true)] {
             let began = Instant::now();
             let deadline = Some(began + Duration::from_millis(budget_ms));
@@ -57,4 +62,32 @@ fn main() {
             );
         }
     }
+}
+
+/// One window from the mission's start, with no guide given: it builds one
+/// within the budget or falls back to the straight line.
+fn window(mission: &Mission, budget_ms: u64) {
+    let began = Instant::now();
+    let req = WindowRequest {
+        state: State {
+            position: mission.start,
+            velocity: mission.start_velocity,
+            time: 0.0,
+        },
+        goal: mission.goal,
+        field: &mission.field,
+        config: &mission.config,
+        guide: None,
+        guide_cache: None,
+        warm_start: None,
+        deadline: Some(began + Duration::from_millis(budget_ms)),
+    };
+    let plan = plan_window(&req);
+    let took = began.elapsed().as_secs_f64() * 1e3;
+    println!(
+        "{} obstacles, window: {took:.0} ms against {budget_ms} ms, guidance {:?}, planning itself {:.1} ms",
+        mission.field.len(),
+        plan.as_ref().map(|p| p.guidance),
+        plan.as_ref().map_or(f64::NAN, |p| p.stats.solver_ms),
+    );
 }

@@ -137,6 +137,24 @@ impl Grid {
         )
     }
 
+    /// Every circle that may overlap `c`, in ascending order, each once:
+    /// a circle overlapping it shares a point with its bounding box, and is
+    /// registered in that point's cell.
+    fn near(&self, c: &Circle) -> Vec<usize> {
+        if self.cells.is_empty() {
+            return Vec::new();
+        }
+        let (i0, j0) = self.clamped(c.center - Vec2::repeat(c.radius));
+        let (i1, j1) = self.clamped(c.center + Vec2::repeat(c.radius));
+        let mut out: Vec<usize> = (j0..=j1)
+            .flat_map(|j| (i0..=i1).flat_map(move |i| &self.cells[j * self.nx + i]))
+            .map(|&k| k as usize)
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
     /// Circles registered in the cell of `p`, if `p` is on the grid.
     fn at(&self, p: Vec2) -> &[u32] {
         let q = (p - self.origin) / self.cell;
@@ -173,10 +191,11 @@ fn point_tangents(p: Vec2, c: &Circle) -> Option<[f64; 2]> {
 
 /// Angular intervals (centre, half-width) of a circle's boundary that other
 /// discs cover; a half-width of π means the whole circle is covered.
-fn blocked_intervals(circles: &[Circle], i: usize) -> Vec<(f64, f64)> {
+fn blocked_intervals(circles: &[Circle], grid: &Grid, i: usize) -> Vec<(f64, f64)> {
     let ci = circles[i];
     let mut out = Vec::new();
-    for (j, cj) in circles.iter().enumerate() {
+    for j in grid.near(&ci) {
+        let cj = circles[j];
         if j == i {
             continue;
         }
@@ -336,7 +355,7 @@ impl GuideMap {
         let circles: Vec<Circle> = circles.into_iter().filter(|c| c.radius > 0.0).collect();
         let grid = Grid::new(&circles);
         let blocks = (0..circles.len())
-            .map(|i| blocked_intervals(&circles, i))
+            .map(|i| blocked_intervals(&circles, &grid, i))
             .collect();
         let mut map = GuideMap {
             goal,
@@ -395,19 +414,27 @@ impl GuideMap {
         true
     }
 
-    /// Builds the tangent graph and the distances; false if `deadline` passed.
+    /// Builds the tangent graph and the distances; false if `deadline`
+    /// passed, or as soon as the pairs done so far predict that the rest
+    /// cannot be done by then: a build that cannot finish is given up at
+    /// once, rather than after spending the whole budget.
     fn solve(&mut self, deadline: Option<Instant>) -> bool {
         let mut graph = TangentGraph::default();
-        for i in 0..self.circles.len() {
+        let n = self.circles.len();
+        for i in 0..n {
             self.goal_edges(i, &mut graph);
         }
-        for i in 0..self.circles.len() {
-            if deadline.is_some_and(|d| Instant::now() >= d) {
+        let began = Instant::now();
+        let pairs = n * n.saturating_sub(1) / 2;
+        let mut done = 0;
+        for i in 0..n {
+            if deadline.is_some_and(|d| !can_finish(began, done, pairs, d)) {
                 return false;
             }
-            for j in i + 1..self.circles.len() {
+            for j in i + 1..n {
                 self.pair_edges(i, j, &mut graph);
             }
+            done += n - 1 - i;
         }
         self.finish(graph);
         true
@@ -673,6 +700,30 @@ impl GuideMap {
         let short = (lookahead - leg.norm()).max(0.0);
         Some(aim + ahead * short)
     }
+}
+
+/// Circle pairs after which their rate predicts the rest of a build:
+/// before, the timing is mostly noise. A few rows of a large map, so that a
+/// build that cannot finish is given up within milliseconds.
+const PREDICT_AFTER: usize = 2000;
+
+/// Slack on that prediction, as a factor on the time left: pairs differ in
+/// cost, and a build given up wrongly loses the guide for nothing.
+const PREDICTION_SLACK: f64 = 1.25;
+
+/// Whether a build that began at `began` and has done `done` of `pairs`
+/// circle pairs can still finish them by `deadline`, at the rate so far.
+fn can_finish(began: Instant, done: usize, pairs: usize, deadline: Instant) -> bool {
+    let now = Instant::now();
+    if now >= deadline {
+        return false;
+    }
+    if done < PREDICT_AFTER {
+        return true;
+    }
+    let per_pair = (now - began).as_secs_f64() / done as f64;
+    let rest = per_pair * (pairs - done) as f64;
+    rest <= PREDICTION_SLACK * (deadline - now).as_secs_f64()
 }
 
 /// Guides recently built, by the exact goal and circles they were built
