@@ -111,6 +111,8 @@ USER 10001:10001
 EXPOSE 8000
 HEALTHCHECK --interval=10s --timeout=3s --start-period=15s --retries=3 \
     CMD ["python3", "-c", "import os, sys, urllib.request as r; u = 'http://127.0.0.1:%s/healthz' % os.environ.get('UAVPLAN_PORT', '8000'); sys.exit(0 if r.urlopen(u, timeout=2).status == 200 else 1)"]
-# One process: uvicorn (with UAVPLAN_WORKERS > 1 it supervises that many workers itself).
-# exec makes uvicorn PID 1, so it gets SIGTERM from `docker stop` / Kubernetes directly.
-CMD ["sh", "-c", "exec uvicorn uavplan.service.app:app --host \"$UAVPLAN_HOST\" --port \"$UAVPLAN_PORT\" --workers \"$UAVPLAN_WORKERS\" --log-level \"$UAVPLAN_LOG_LEVEL\" --proxy-headers --forwarded-allow-ips \"$UAVPLAN_FORWARDED_ALLOW_IPS\" --no-server-header"]
+# One process: `uavplan serve`, i.e. uvicorn with the service's own settings (UAVPLAN_*: workers,
+# log level, trusted proxies, the connection cap, keep-alive and shutdown timeouts; see
+# service/uavplan/service/settings.py), so the container runs as `uavplan serve` does anywhere.
+# The exec form makes it PID 1, so it gets SIGTERM from `docker stop` / Kubernetes directly.
+CMD ["uavplan", "serve"]

@@ -34,7 +34,7 @@ services:
     security_opt:
       - no-new-privileges:true
     restart: unless-stopped
-    stop_grace_period: 20s
+    stop_grace_period: 25s
     healthcheck:
       test:
         - CMD

@@ -245,7 +245,7 @@ def test_no_obstacles_gives_null_clearance_not_an_error(client: TestClient) -> N
 
 def test_infeasible_window_is_200_with_reason(client: TestClient) -> None:
     # Deciding infeasibility tries every start (72 here); the default 1 s budget ran out first on a
-    # loaded 2-core machine (a 503, not this answer), so the budget is made roomy.
+    # loaded 2-core machine (a 422 naming the budget, not this answer), so the budget is made roomy.
     r = client.post(
         "/plan",
         json={
@@ -637,13 +637,15 @@ def test_cors_off_unless_configured(client: TestClient) -> None:
 # --- deadlines ------------------------------------------------------------------
 
 
-def test_budget_exhausted_without_a_plan_is_503(client: TestClient) -> None:
+def test_budget_too_small_to_plan_is_a_422_naming_it(client: TestClient) -> None:
+    # Issue 20 #8: the client's budget was too small; a 5xx would invite proxies to retry it.
     req = {"state": {"position": [0, 0]}, "goal": [100, 100], "static_obstacles": RING, "time_budget_ms": 1}
-    assert_error(client.post("/plan", json=req), 503, "time_budget_ms", "time budget")
+    body = assert_error(client.post("/plan", json=req), 422, "time_budget_ms", "too small to plan")
+    assert "time budget" in body["detail"][0]["reason"]
 
 
 def test_server_caps_the_requested_budget() -> None:
-    # Unbudgeted, the ring is proven infeasible (200); a 2 ms cap cuts it short (503).
+    # Unbudgeted, the ring is proven infeasible (200); a 2 ms cap cuts it short (422).
     req = {
         "state": {"position": [0, 0]},
         "goal": [100, 100],
@@ -651,10 +653,10 @@ def test_server_caps_the_requested_budget() -> None:
         "time_budget_ms": 600_000,
     }
     with TestClient(create_app(Settings(max_time_budget_ms=2))) as c:
-        assert_error(c.post("/plan", json=req), 503, "time_budget_ms")
+        assert_error(c.post("/plan", json=req), 422, "time_budget_ms", "2 ms is too small")
     req.pop("time_budget_ms")
     with TestClient(create_app(Settings(default_time_budget_ms=2))) as c:
-        assert_error(c.post("/plan", json=req), 503, "time_budget_ms")
+        assert_error(c.post("/plan", json=req), 422, "time_budget_ms", "2 ms is too small")
 
 
 def test_a_map_too_large_to_route_in_the_budget_plans_by_the_straight_line_and_says_so(
@@ -745,7 +747,7 @@ def test_metrics_count_requests_by_route_and_status() -> None:
     text = r.text
     assert 'uavplan_http_requests_total{route="/plan",method="POST",status="200"} 2.0' in text
     assert 'uavplan_http_requests_total{route="/plan",method="POST",status="422"} 1.0' in text
-    assert 'uavplan_http_requests_total{route="unmatched",method="GET",status="404"} 1.0' in text
+    assert 'uavplan_http_requests_total{route="other",method="GET",status="404"} 1.0' in text
     assert "# TYPE uavplan_http_request_duration_seconds histogram" in text
     assert (
         'uavplan_http_request_duration_seconds_bucket{route="/plan",method="POST",status="200",le="+Inf"} 2.0'
@@ -757,7 +759,7 @@ def test_metrics_count_requests_by_route_and_status() -> None:
             float(line.rsplit(" ", 1)[1])
 
 
-# --- fuzzing: no input may produce a 5xx other than a deadline's 503 ---------------------
+# --- fuzzing: no input may produce a 5xx ---------------------------------------------------
 
 _json_leaf = st.one_of(
     st.none(),
@@ -808,7 +810,7 @@ def test_fuzzed_requests_never_5xx(client: TestClient, mutations: list[tuple[str
             continue
     body = json.dumps({**req, "time_budget_ms": req.get("time_budget_ms", 300)})
     r = client.post("/plan", content=body, headers={"content-type": "application/json"})
-    assert r.status_code in (200, 422, 503), r.text
+    assert r.status_code in (200, 422), r.text
     if r.status_code != 200:
         assert_error(r, r.status_code, None)
 
@@ -818,7 +820,7 @@ def test_fuzzed_requests_never_5xx(client: TestClient, mutations: list[tuple[str
 
 @pytest.mark.parametrize("mode", ["positive", "negative"])
 def test_schemathesis_no_server_errors_and_responses_conform(mode: str) -> None:
-    """Cases generated from /openapi.json: no 5xx except a time budget's 503, and every
+    """Cases generated from /openapi.json: no 5xx (a budget too small is a 422), and every
     response conforms to the documented schema. Semantic rules the schema cannot state
     (non-zero velocity, start outside obstacles) may reject schema-valid data with 422."""
     schemathesis = pytest.importorskip("schemathesis")
@@ -839,8 +841,7 @@ def test_schemathesis_no_server_errors_and_responses_conform(mode: str) -> None:
         def check(case: Any) -> None:
             response = case.call()
             seen[response.status_code] = seen.get(response.status_code, 0) + 1
-            if response.status_code >= 500:
-                assert response.status_code == 503 and "time budget" in response.text, response.text
+            assert response.status_code < 500, response.text
             case.validate_response(response, excluded_checks=[not_a_server_error, positive_data_acceptance])
 
         check()

@@ -459,13 +459,13 @@ def test_continue_over_http(client: TestClient) -> None:
     r = client.post("/plan", json=nxt)
     assert r.status_code == 200, r.text
     assert_continues(r.json(), first, state)
-    # Without the backup there is nothing to continue on: the spent budget is a 503.
+    # Without the backup there is nothing to continue on: the budget was too small, a 422.
     r = client.post("/plan", json={k: v for k, v in nxt.items() if k != "warm_start_backup"})
-    assert r.status_code == 503 and r.json()["detail"][0]["field"] == "time_budget_ms"
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "time_budget_ms"
     # Blocked on its lap, the previous backup is not continued on.
     blocker = {"center": on_the_backup_lap(first, state, within=50.0), "radius": 2.0}
     r = client.post("/plan", json={**nxt, "static_obstacles": [*FIELD, blocker]})
-    assert r.status_code == 503, r.text
+    assert r.status_code == 422, r.text
     # Deterministically: a 12 m sensor leaves no room for a new backup; continue, or with the
     # next segment blocked, an infeasible answer.
     narrow = {**nxt, "field_of_view": 12.0}

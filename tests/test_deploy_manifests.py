@@ -275,7 +275,10 @@ def test_dockerfile_basics():
     assert re.search(r"^HEALTHCHECK .*/healthz", text, re.M | re.S)
     final = text[[m.start() for m in re.finditer(r"^FROM ", text, re.M)][-1] :]
     assert re.search(r"^USER\s+(?!0\b|root\b)\S+", final, re.M), "final stage runs as non-root"
-    assert "uvicorn" in final and "UAVPLAN_WORKERS" in final
+    # The container runs `uavplan serve`, which reads every server setting from the service's
+    # Settings (one source of truth), not flags of its own.
+    assert re.search(r'^CMD \["uavplan", "serve"\]\s*$', final, re.M), "the image runs `uavplan serve`"
+    assert "UAVPLAN_WORKERS" in final
     assert not re.search(r"^\s*(COPY|ADD)\b.*ca-certificates", text, re.M | re.I), (
         "the CA bundle comes in as a build secret only"
     )
@@ -290,3 +293,28 @@ def test_dockerignore_keeps_build_output_out():
 @pytest.mark.skipif(shutil.which("bash") is None, reason="no bash")
 def test_smoke_script_parses():
     subprocess.run(["bash", "-n", str(DOCKER / "smoke.sh")], check=True)
+
+
+def _grace_s(text: str) -> float:
+    m = re.fullmatch(r"(\d+(?:\.\d+)?)s?", str(text))
+    assert m, f"bad duration {text!r}"
+    return float(m.group(1))
+
+
+def _effective(env: dict[str, object], name: str) -> float:
+    """A setting as the container gets it: its env value if the file sets one, else the default."""
+    from uavplan.service.settings import Settings
+
+    value = env.get(f"UAVPLAN_{name.upper()}")
+    return float(value) if value is not None else float(Settings.model_fields[name].get_default())
+
+
+def test_uvicorn_finishes_before_the_orchestrator_kills_it(k8s, container, compose):
+    """Issue 20 #14: on SIGTERM uvicorn cuts what still runs after its graceful-shutdown timeout,
+    which must end before the grace period of Kubernetes and of compose (then SIGKILL)."""
+    k8s_env = {e["name"]: e.get("value") for e in container.get("env", [])}
+    pod = k8s["Deployment"]["spec"]["template"]["spec"]
+    assert _effective(k8s_env, "timeout_graceful_shutdown_s") < pod["terminationGracePeriodSeconds"]
+    svc = next(iter(compose["services"].values()))
+    compose_env = {k: v for k, v in svc["environment"].items() if v is not None}
+    assert _effective(compose_env, "timeout_graceful_shutdown_s") < _grace_s(svc["stop_grace_period"])

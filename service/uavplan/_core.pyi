@@ -92,9 +92,18 @@ class MissionResult(PlannedPath):
 class Planner:
     """What the planner keeps between calls (the guide cache), owned by its caller."""
 
-    def __init__(self, guide_cache_maps: int = 16, guide_cache_max_circles: int = 2000) -> None: ...
+    def __init__(
+        self,
+        guide_cache_maps: int = 16,
+        guide_cache_max_circles: int = 2000,
+        guide_cache_max_bytes: int = 128 * 1024 * 1024,
+    ) -> None: ...
     @property
     def guides_held(self) -> int: ...
+    @property
+    def guide_bytes_held(self) -> int: ...
+    @property
+    def guide_cache_max_bytes(self) -> int: ...
     def plan_window(self, request: Mapping[str, Any]) -> WindowResult: ...
     def plan_mission(
         self, scenario: Mapping[str, Any], full_knowledge: bool = False, time_budget_ms: float | None = None

@@ -171,7 +171,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
         host=args.host or s.host,
         port=args.port if args.port is not None else s.port,
         workers=args.workers or s.workers,
-        log_level="info",
+        log_level=s.log_level,
+        # The app writes one JSON line per request (uavplan.access) in place of uvicorn's.
+        access_log=False,
+        proxy_headers=True,
+        forwarded_allow_ips=s.forwarded_allow_ips,
+        server_header=False,
+        limit_concurrency=s.limit_concurrency,
+        timeout_keep_alive=s.timeout_keep_alive_s,
+        timeout_graceful_shutdown=s.timeout_graceful_shutdown_s,
     )
     return EXIT_OK
 

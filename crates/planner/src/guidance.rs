@@ -351,6 +351,23 @@ impl GuideMap {
         map
     }
 
+    /// Memory the guide holds on the heap, bytes (its vectors' capacities): what a cache of
+    /// guides is bounded by. It grows with the square of the circles (tangent points and
+    /// straight edges between every pair).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        fn nested<T>(v: &[Vec<T>]) -> usize {
+            v.iter().map(|inner| inner.capacity() * size_of::<T>()).sum::<usize>()
+                + v.len() * size_of::<Vec<T>>()
+        }
+        self.circles.capacity() * size_of::<Circle>()
+            + nested(&self.grid.cells)
+            + nested(&self.blocks)
+            + nested(&self.rim)
+            + self.graph.nodes.capacity() * size_of::<(usize, f64)>()
+            + self.graph.straight.capacity() * size_of::<(usize, usize, f64)>()
+    }
+
     /// The goal the graph was solved toward, m.
     pub fn goal(&self) -> Vec2 {
         self.goal
@@ -677,22 +694,34 @@ impl GuideMap {
 
 /// Guides recently built, by the exact goal and circles they were built
 /// from. Fleet clients send the same map window after window, and building
-/// its tangent graph costs about as much as planning the window.
+/// its tangent graph costs about as much as planning the window. Bounded in
+/// count and in bytes: a guide's size grows with the square of its circles,
+/// so a count alone does not bound the memory.
 pub struct GuideCache {
     capacity: usize,
     /// Larger maps are built but not kept: each guide holds O(n) tangent
     /// points per circle, and maps that large are rarely sent twice.
     max_circles: usize,
-    entries: Mutex<VecDeque<(Vec<u64>, Arc<GuideMap>)>>,
+    /// The most the kept guides (and their keys) may hold, bytes.
+    max_bytes: usize,
+    entries: Mutex<Entries>,
+}
+
+/// The kept guides, newest first, and the bytes they hold.
+#[derive(Default)]
+struct Entries {
+    guides: VecDeque<(Vec<u64>, Arc<GuideMap>, usize)>,
+    bytes: usize,
 }
 
 impl std::fmt::Debug for GuideCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let held = self.entries.lock().map_or(0, |e| e.len());
         f.debug_struct("GuideCache")
             .field("capacity", &self.capacity)
             .field("max_circles", &self.max_circles)
-            .field("held", &held)
+            .field("max_bytes", &self.max_bytes)
+            .field("held", &self.len())
+            .field("bytes_held", &self.bytes_held())
             .finish()
     }
 }
@@ -708,9 +737,19 @@ impl GuideCache {
         self.max_circles
     }
 
+    /// The most memory its guides may hold, bytes.
+    pub fn max_bytes(&self) -> usize {
+        self.max_bytes
+    }
+
     /// How many guides it holds now.
     pub fn len(&self) -> usize {
-        self.entries.lock().map_or(0, |e| e.len())
+        self.entries.lock().map_or(0, |e| e.guides.len())
+    }
+
+    /// The memory its guides (and their keys) hold now, bytes.
+    pub fn bytes_held(&self) -> usize {
+        self.entries.lock().map_or(0, |e| e.bytes)
     }
 
     /// Whether it holds no guide.
@@ -719,13 +758,24 @@ impl GuideCache {
     }
 
     /// An empty cache keeping the `capacity` most recent guides of maps
-    /// with at most `max_circles` circles.
+    /// with at most `max_circles` circles, of any size in bytes.
     pub const fn new(capacity: usize, max_circles: usize) -> Self {
         GuideCache {
             capacity,
             max_circles,
-            entries: Mutex::new(VecDeque::new()),
+            max_bytes: usize::MAX,
+            entries: Mutex::new(Entries {
+                guides: VecDeque::new(),
+                bytes: 0,
+            }),
         }
+    }
+
+    /// The same cache holding at most `max_bytes` (guides and keys): the
+    /// oldest guides go first, and a guide larger than that is not kept.
+    pub const fn with_max_bytes(mut self, max_bytes: usize) -> Self {
+        self.max_bytes = max_bytes;
+        self
     }
 
     fn key(goal: Vec2, circles: &[Circle]) -> Vec<u64> {
@@ -753,15 +803,22 @@ impl GuideCache {
         // A poisoned lock only means another thread panicked mid-update of a
         // cache of immutable guides; its entries are still whole.
         let lock = || self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((_, hit)) = lock().iter().find(|(k, _)| *k == key) {
+        if let Some((_, hit, _)) = lock().guides.iter().find(|(k, _, _)| *k == key) {
             return Some(Arc::clone(hit));
         }
         let keep = circles.len() <= self.max_circles && self.capacity > 0;
         let guide = Arc::new(GuideMap::build(goal, circles, deadline)?);
-        if keep {
+        let bytes = guide.heap_bytes() + key.capacity() * std::mem::size_of::<u64>();
+        if keep && bytes <= self.max_bytes {
             let mut entries = lock();
-            entries.push_front((key, Arc::clone(&guide)));
-            entries.truncate(self.capacity);
+            entries.bytes += bytes;
+            entries.guides.push_front((key, Arc::clone(&guide), bytes));
+            while entries.guides.len() > self.capacity || entries.bytes > self.max_bytes {
+                let Some((_, _, freed)) = entries.guides.pop_back() else {
+                    break;
+                };
+                entries.bytes -= freed;
+            }
         }
         Some(guide)
     }
@@ -982,5 +1039,37 @@ mod tests {
         // A build that runs out of time is not an answer and is not kept.
         let past = Instant::now() - std::time::Duration::from_millis(1);
         assert!(cache.get_or_build(goal, map(5.0), Some(past)).is_none());
+    }
+
+    #[test]
+    fn the_cache_holds_no_more_bytes_than_its_bound() {
+        // Rows of circles: a map of n circles; its guide grows with n squared.
+        let row = |n: usize, y: f64| -> Vec<Circle> {
+            (0..n).map(|i| circle(4.0 * i as f64, y, 1.0)).collect()
+        };
+        let goal = Vec2::new(-20.0, 0.0);
+        let one = GuideCache::new(16, 1000)
+            .get_or_build(goal, row(40, 0.0), None)
+            .expect("built")
+            .heap_bytes();
+        assert!(one > 0);
+        // Room for about two and a half such guides: never more than two are kept.
+        let bound = one * 5 / 2;
+        let cache = GuideCache::new(16, 1000).with_max_bytes(bound);
+        for k in 0..6 {
+            cache.get_or_build(goal, row(40, 10.0 * k as f64), None);
+            assert!(cache.bytes_held() <= bound, "{} > {}", cache.bytes_held(), bound);
+        }
+        assert_eq!(cache.len(), 2);
+        // The newest guide is the one kept: asking again returns it.
+        let a = cache.get_or_build(goal, row(40, 50.0), None).expect("cached");
+        let b = cache.get_or_build(goal, row(40, 50.0), None).expect("cached");
+        assert!(Arc::ptr_eq(&a, &b));
+        // A guide larger than the whole bound is built and answered, never kept.
+        let small = GuideCache::new(16, 1000).with_max_bytes(one / 2);
+        let x = small.get_or_build(goal, row(40, 0.0), None).expect("built");
+        let y = small.get_or_build(goal, row(40, 0.0), None).expect("built");
+        assert!(!Arc::ptr_eq(&x, &y));
+        assert_eq!((small.len(), small.bytes_held()), (0, 0));
     }
 }

@@ -30,6 +30,9 @@ fn guarded<T: Send>(
     result.map_err(|e| errors::to_py(py, e))
 }
 
+/// The bound on a planner's cached guides when none is given, bytes (128 MiB).
+const DEFAULT_GUIDE_CACHE_BYTES: usize = 128 * 1024 * 1024;
+
 /// A planner handle: what the planner keeps between calls, owned by its
 /// caller (a process, a service), never by the core. Today that is the
 /// cache of shortest-path guides that windows build for themselves, since
@@ -42,12 +45,18 @@ struct Planner {
 #[pymethods]
 impl Planner {
     /// A planner keeping the ``guide_cache_maps`` most recent guides of maps
-    /// with at most ``guide_cache_max_circles`` static circles.
+    /// with at most ``guide_cache_max_circles`` static circles, holding at
+    /// most ``guide_cache_max_bytes`` of them in all (the oldest go first).
     #[new]
-    #[pyo3(signature = (guide_cache_maps=16, guide_cache_max_circles=2000))]
-    fn new(guide_cache_maps: usize, guide_cache_max_circles: usize) -> Self {
+    #[pyo3(signature = (guide_cache_maps=16, guide_cache_max_circles=2000, guide_cache_max_bytes=DEFAULT_GUIDE_CACHE_BYTES))]
+    fn new(
+        guide_cache_maps: usize,
+        guide_cache_max_circles: usize,
+        guide_cache_max_bytes: usize,
+    ) -> Self {
         Planner {
-            guides: GuideCache::new(guide_cache_maps, guide_cache_max_circles),
+            guides: GuideCache::new(guide_cache_maps, guide_cache_max_circles)
+                .with_max_bytes(guide_cache_max_bytes),
         }
     }
 
@@ -88,11 +97,24 @@ impl Planner {
         self.guides.len()
     }
 
+    /// The memory the cached guides hold now, bytes (at most ``guide_cache_max_bytes``).
+    #[getter]
+    fn guide_bytes_held(&self) -> usize {
+        self.guides.bytes_held()
+    }
+
+    /// The bound on the cached guides' memory, bytes.
+    #[getter]
+    fn guide_cache_max_bytes(&self) -> usize {
+        self.guides.max_bytes()
+    }
+
     fn __repr__(&self) -> String {
         format!(
-            "Planner(guide_cache_maps={}, guide_cache_max_circles={}, guides_held={})",
+            "Planner(guide_cache_maps={}, guide_cache_max_circles={}, guide_cache_max_bytes={}, guides_held={})",
             self.guides.capacity(),
             self.guides.max_circles(),
+            self.guides.max_bytes(),
             self.guides.len()
         )
     }

@@ -13,7 +13,9 @@ Answers
   clears every obstacle within the limits the answer is still 200, with
   ``status: "infeasible"``, empty ``segments``, ``commit: 0`` and ``reason``.
   When the time budget runs out before *any* feasible plan is found (and there
-  is nothing to continue on) → 503 with the reason.
+  is nothing to continue on) → 422 naming ``time_budget_ms``: the client's budget
+  was too small (a 5xx would invite proxies to retry it). ``goal`` equal to
+  ``state.position`` → 422 naming ``goal``.
 * ``POST /missions`` → 200 with the core's mission document; its ``status`` is
   "reached_goal", "holding" (left on its verified ``backup``), "no_safe_plan",
   "step_budget_exhausted" or "deadline" (partial mission, ``reason`` says why).
@@ -27,9 +29,21 @@ Answers
   document, the core's own (``uavplan.scenarios.generate``): the paper's random field or a
   dense field by ``seed``, or Figure 9 or 10 by ``variant``. Bad parameters → 422 naming them.
 * Every error is ``{"detail": [{"field": ..., "reason": ...}, ...]}``: 401 (API
-  key), 404/405, 413 (body too large), 422 (validation, including a start or
-  goal inside an obstacle: ``{"field": "state.position", "reason": "lies
-  inside static_obstacles[3]"}``), 503 (time budget), 500 (a bug; no trace).
+  key, checked before the body is read), 404/405, 408 (body not sent in time),
+  413 (body too large), 422 (validation, including a start or goal inside an
+  obstacle: ``{"field": "state.position", "reason": "lies inside
+  static_obstacles[3]"}``, and a budget too small to plan), 429 with
+  ``Retry-After`` (every solver slot busy and the queue full: refused at once),
+  503 with ``Retry-After`` (the budget ran out waiting in the queue, or the
+  planner outlived its backstop), 500 (a bug; no trace).
+* Load: each worker solves ``UAVPLAN_SOLVER_THREADS`` requests at once and lets
+  ``UAVPLAN_SOLVER_QUEUE`` wait; a budget counts from the request's arrival. The
+  ``Server-Timing`` header of a planned answer says the time queued and solving
+  (``queue``, ``solve``, ms). ``/healthz`` and ``/readyz`` never wait for a
+  solver: readiness means the planner has answered its self-check and the
+  worker serves, not that it is idle. Each answer echoes ``X-Request-ID`` (the
+  client's, or a new one), and each request writes one JSON line to the
+  ``uavplan.access`` log.
 """
 
 from __future__ import annotations
@@ -37,9 +51,9 @@ from __future__ import annotations
 import logging
 import math
 import re
-import secrets
 import time
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
 from typing import Annotated, Any, TypeVar
 
 import anyio
@@ -48,14 +62,17 @@ from fastapi import Body, Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, PlainTextResponse
-from fastapi.security import APIKeyHeader
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import uavplan
 from uavplan import DeadlineError, InfeasibleError, InvalidInputError, PlanningError, scenarios
 from uavplan.service import schemas
+from uavplan.service.admission import Abandoned, BudgetSpentQueueing, Overloaded, SolverPool, Timing
+from uavplan.service.auth import ApiKeyGate, key_dependency, protected_routes
+from uavplan.service.errors import ApiError, error_body
 from uavplan.service.metrics import CONTENT_TYPE, MetricsMiddleware, Registry
+from uavplan.service.requestlog import RequestLog, ensure_handler
 from uavplan.service.settings import Settings
 from uavplan.service.viewer import mount_viewer
 
@@ -67,24 +84,9 @@ T = TypeVar("T")
 #: normally returns within its budget; this is the never-hang backstop).
 GUARD_FACTOR = 2.0
 GUARD_SLACK_S = 5.0
-#: What is left of a budget that queueing used up entirely, ms.
-MIN_BUDGET_MS = 0.001
-
-key_header = APIKeyHeader(
-    name="X-API-Key", auto_error=False, description="required if UAVPLAN_API_KEY is set"
-)
-
-
-class ApiError(Exception):
-    """An error answer: HTTP status, the field at fault (or None) and why."""
-
-    def __init__(self, status: int, field: str | None, reason: str) -> None:
-        super().__init__(reason)
-        self.status, self.field, self.reason = status, field, reason
-
-
-def error_body(items: list[tuple[str | None, str]]) -> dict[str, Any]:
-    return {"detail": [{"field": f, "reason": r} for f, r in items]}
+#: A deadline answer after this share of the budget went to queueing is the server's doing
+#: (503 with Retry-After), not a budget too small (422).
+QUEUED_SHARE_FOR_503 = 0.5
 
 
 def _error(
@@ -133,20 +135,26 @@ def _reason(err: dict[str, Any]) -> str:
 
 
 class BodySizeLimit:
-    """Rejects request bodies over ``max_bytes`` with 413, whether or not Content-Length is sent."""
+    """Rejects request bodies over ``max_bytes`` with 413, whether or not Content-Length is sent, and
+    bodies not complete within ``timeout_s`` with 408 (a client that promises a body and stalls holds
+    no worker for long). Every body is read here, before the routes see it."""
 
-    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+    def __init__(self, app: ASGIApp, max_bytes: int, timeout_s: float) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.timeout_s = timeout_s
 
-    async def _reject(self, scope: Scope, send: Send) -> None:
-        body = error_body([("body", f"request body exceeds {self.max_bytes} bytes")])
-        await JSONResponse(body, status_code=413)(scope, _no_receive, send)
+    async def _reject(self, scope: Scope, send: Send, status: int, reason: str) -> None:
+        body = error_body([("body", reason)])
+        await JSONResponse(body, status_code=status, headers={"Connection": "close"})(
+            scope, _no_receive, send
+        )
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
+        too_large = f"request body exceeds {self.max_bytes} bytes"
         for name, value in scope.get("headers", []):
             if name == b"content-length":
                 try:
@@ -154,22 +162,26 @@ class BodySizeLimit:
                 except ValueError:
                     declared = -1
                 if declared > self.max_bytes:
-                    await self._reject(scope, send)
+                    await self._reject(scope, send, 413, too_large)
                     return
         chunks: list[bytes] = []
         total = 0
-        while True:
-            message = await receive()
-            if message["type"] != "http.request":
-                return  # client went away
-            chunk = message.get("body", b"")
-            total += len(chunk)
-            if total > self.max_bytes:
-                await self._reject(scope, send)
-                return
-            chunks.append(chunk)
-            if not message.get("more_body", False):
-                break
+        with anyio.move_on_after(self.timeout_s) as reading:
+            while True:
+                message = await receive()
+                if message["type"] != "http.request":
+                    return  # client went away
+                chunk = message.get("body", b"")
+                total += len(chunk)
+                if total > self.max_bytes:
+                    await self._reject(scope, send, 413, too_large)
+                    return
+                chunks.append(chunk)
+                if not message.get("more_body", False):
+                    break
+        if reading.cancelled_caught:
+            await self._reject(scope, send, 408, f"request body not complete within {self.timeout_s:g} s")
+            return
         replayed = False
 
         async def replay() -> Message:
@@ -186,12 +198,12 @@ async def _no_receive() -> Message:  # pragma: no cover - responses never read
     return {"type": "http.disconnect"}
 
 
-def _reraise_base(fn: Callable[[], T]) -> Callable[[], T]:
+def _reraise_base(fn: Callable[[float], T]) -> Callable[[float], T]:
     """A Rust panic surfaces as a BaseException; make it an ordinary one (→ 500)."""
 
-    def run() -> T:
+    def run(budget_ms: float) -> T:
         try:
-            return fn()
+            return fn(budget_ms)
         except Exception:
             raise
         except (KeyboardInterrupt, SystemExit, GeneratorExit):
@@ -202,22 +214,67 @@ def _reraise_base(fn: Callable[[], T]) -> Callable[[], T]:
     return run
 
 
+def _outcome(e: BaseException | None) -> str:
+    """The ``outcome`` label of a solve that ended with ``e`` (None: it answered)."""
+    kinds: list[tuple[type[BaseException], str]] = [
+        (Overloaded, "rejected"),
+        (BudgetSpentQueueing, "queue_timeout"),
+        (Abandoned, "abandoned"),
+        (InvalidInputError, "invalid"),
+        (InfeasibleError, "infeasible"),
+        (DeadlineError, "deadline"),
+        (PlanningError, "solver_error"),
+    ]
+    if e is None:
+        return "ok"
+    return next((name for kind, name in kinds if isinstance(e, kind)), "error")
+
+
+def _server_timing(timing: Timing) -> str:
+    return f"queue;dur={timing.queued_s * 1e3:.1f}, solve;dur={timing.solved_s * 1e3:.1f}"
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
-    """A new service application with its own settings and metrics."""
+    """A new service application with its own settings, solver pool and metrics."""
     settings = settings or Settings()
     # This application's planner handle: its guide cache lives and dies with the app.
-    planner = uavplan.Planner()
+    planner = uavplan.Planner(guide_cache_max_bytes=settings.guide_cache_max_bytes)
+    pool = SolverPool(settings.solver_threads, settings.solver_queue)
     registry = Registry()
-    limiter: dict[str, anyio.CapacityLimiter] = {}
+    registry.gauge("uavplan_solver_slots", "Solver threads of this worker.", lambda: pool.slots)
+    registry.gauge(
+        "uavplan_solver_queue_limit", "Requests that may wait for a solver slot.", lambda: pool.queue
+    )
+    registry.gauge("uavplan_solver_running", "Solves running now (abandoned ones too).", pool.running)
+    registry.gauge("uavplan_solver_queued", "Requests waiting for a solver slot.", pool.queued)
+    registry.gauge(
+        "uavplan_guide_cache_max_bytes",
+        "Bound on the guide cache's memory.",
+        lambda: planner.guide_cache_max_bytes,
+    )
+    registry.gauge(
+        "uavplan_guide_cache_bytes", "Memory the guide cache holds now.", lambda: planner.guide_bytes_held
+    )
+    registry.gauge(
+        "uavplan_guide_cache_guides", "Guides the guide cache holds now.", lambda: planner.guides_held
+    )
+    ensure_handler()
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        pool.shutdown()
 
     app = FastAPI(
         title="uavplan",
         version=getattr(uavplan._core, "__version__", "0"),
         summary="Receding-horizon UAV path planning on quadratic Bézier segments",
         description=__doc__,
+        lifespan=lifespan,
     )
     app.state.settings = settings
     app.state.metrics = registry
+    app.state.solver_pool = pool
 
     # --- errors ------------------------------------------------------------
 
@@ -233,7 +290,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(ApiError)
     async def _api_error(_: Request, exc: ApiError) -> JSONResponse:
-        return _error(exc.status, exc.field, exc.reason)
+        return _error(exc.status, exc.field, exc.reason, headers=exc.headers)
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
@@ -247,77 +304,100 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         log.error("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
         return _error(500, None, "internal server error")
 
+    # --- auth ----------------------------------------------------------------
+
+    # Only a deployment with a key declares (and enforces) the X-API-Key scheme; the gate
+    # middleware checks it before the body is read, the dependency documents it.
+    require_key = key_dependency(settings.api_key) if settings.api_key else None
+    auth = [Depends(require_key)] if require_key else []
+
     # --- middleware (last added = outermost) -----------------------------------
 
-    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes, timeout_s=settings.body_timeout_s)
+    if settings.api_key and require_key:
+        app.add_middleware(
+            ApiKeyGate,
+            expected=settings.api_key,
+            routes=lambda: protected_routes(app.routes, require_key),
+        )
     if settings.cors_origin_list:
         app.add_middleware(
             CORSMiddleware,
             allow_origins=settings.cors_origin_list,
             allow_methods=["GET", "POST"],
-            allow_headers=["Content-Type", "X-API-Key"],
+            allow_headers=["Content-Type", "X-API-Key", "X-Request-ID"],
+            expose_headers=["X-Request-ID", "Retry-After", "Server-Timing"],
         )
     app.add_middleware(MetricsMiddleware, registry=registry)
+    app.add_middleware(RequestLog)
 
-    # --- auth ----------------------------------------------------------------
+    # --- solving: admitted to a solver slot, off the event loop ------------------
 
-    async def require_key(key: Annotated[str | None, Depends(key_header)]) -> None:
-        expected = settings.api_key
-        if expected and not (key and secrets.compare_digest(key.encode(), expected.encode())):
-            raise ApiError(401, "X-API-Key", "missing or invalid API key")
+    retry_after = {"Retry-After": str(settings.retry_after_s)}
 
-    # Only a deployment with a key declares (and enforces) the X-API-Key scheme.
-    auth = [Depends(require_key)] if settings.api_key else []
-
-    # --- solving off the event loop --------------------------------------------
-
-    async def solve(kind: str, budget_ms: float, call: Callable[[float], T]) -> T:
-        """Run ``call(remaining_budget_ms)`` in a worker thread, never longer than the guard."""
-        if "l" not in limiter:
-            limiter["l"] = anyio.CapacityLimiter(settings.solver_threads)
-        arrived = time.perf_counter()
-
-        def run() -> T:
-            # The budget counts from the request's arrival, so time spent waiting
-            # for a solver thread is spent; once it is all gone the core still
-            # gets a token budget and gives its own deadline answer.
-            waited_ms = (time.perf_counter() - arrived) * 1e3
-            return call(max(budget_ms - waited_ms, MIN_BUDGET_MS))
-
-        outcome = "error"
+    async def solve(kind: str, request: Request, budget_ms: float, job: Callable[[float], T]) -> T:
+        """``job(remaining_budget_ms)`` on a solver slot; errors become answers (:func:`refusal`)."""
+        arrived = getattr(request.state, "arrived", None) or time.perf_counter()
+        timing = Timing()
+        failure: BaseException | None = None
         try:
-            with anyio.fail_after(budget_ms / 1e3 * GUARD_FACTOR + GUARD_SLACK_S):
-                result = await anyio.to_thread.run_sync(
-                    _reraise_base(run), abandon_on_cancel=True, limiter=limiter["l"]
-                )
-            outcome = "ok"
-            return result
-        except TimeoutError:
-            outcome = "abandoned"
-            raise ApiError(
-                503, "time_budget_ms", "the planner did not answer within its time budget"
-            ) from None
-        except InvalidInputError:
-            outcome = "invalid"
-            raise
-        except InfeasibleError:
-            outcome = "infeasible"
-            raise
-        except DeadlineError:
-            outcome = "deadline"
-            raise
-        except PlanningError:
-            outcome = "solver_error"
+            return await pool.run(
+                _reraise_base(job),
+                arrived=arrived,
+                budget_s=budget_ms / 1e3,
+                backstop_s=budget_ms / 1e3 * GUARD_FACTOR + GUARD_SLACK_S,
+                timing=timing,
+            )
+        except (Overloaded, BudgetSpentQueueing, Abandoned, DeadlineError) as e:
+            failure = e
+            raise refusal(e, budget_ms, timing) from None
+        except Exception as e:
+            failure = e
             raise
         finally:
+            outcome = _outcome(failure)
             registry.solve.observe(time.perf_counter() - arrived, kind, outcome)
+            if outcome not in ("rejected", "queue_timeout"):
+                registry.queued.observe(timing.queued_s, kind)
+            log_fields = getattr(request.state, "log", None)
+            if log_fields is not None:  # read by the access log (RequestLog)
+                log_fields.update(
+                    kind=kind,
+                    outcome=outcome,
+                    budget_ms=budget_ms,
+                    queue_ms=round(timing.queued_s * 1e3, 3),
+                    solve_ms=round(timing.solved_s * 1e3, 3),
+                )
+            request.state.server_timing = _server_timing(timing)
+
+    def refusal(e: Exception, budget_ms: float, timing: Timing) -> ApiError:
+        if isinstance(e, Overloaded):
+            return ApiError(
+                429,
+                None,
+                f"every solver slot is busy ({pool.running()} solving, {pool.queued()} queued); retry later",
+                retry_after,
+            )
+        if isinstance(e, BudgetSpentQueueing):
+            return ApiError(503, "time_budget_ms", str(e), retry_after)
+        if isinstance(e, Abandoned):
+            return ApiError(503, "time_budget_ms", "the planner did not answer within its time budget")
+        assert isinstance(e, DeadlineError)
+        if timing.queued_s > QUEUED_SHARE_FOR_503 * budget_ms / 1e3:
+            return ApiError(
+                503,
+                "time_budget_ms",
+                f"{e.reason} (after {timing.queued_s * 1e3:.0f} ms queued)",
+                retry_after,
+            )
+        return ApiError(
+            422, "time_budget_ms", f"{e.reason}: {budget_ms:g} ms is too small to plan this request"
+        )
 
     def invalid(e: InvalidInputError) -> ApiError:
         return ApiError(422, core_field(e.field), e.reason)
 
     def unavailable(e: PlanningError) -> ApiError:
-        if isinstance(e, DeadlineError):
-            return ApiError(503, "time_budget_ms", e.reason)
         return ApiError(503, None, f"the solver could not decide: {e.reason}")
 
     def over_cap(n: int) -> None:
@@ -327,6 +407,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 "static_obstacles",
                 f"{n} obstacles in total; at most {settings.max_obstacles} are accepted",
             )
+
+    def answer(
+        result: uavplan.WindowResult | uavplan.MissionResult, samples_hz: float | None
+    ) -> JSONResponse:
+        """The JSON answer of a result, rendered where it is called (on the solver thread)."""
+        doc = result.to_dict()
+        if samples_hz is not None:
+            doc["samples"] = samples(result, samples_hz)
+        return PlanJSONResponse(doc)
 
     def samples(result: uavplan.WindowResult | uavplan.MissionResult, rate_hz: float) -> list[dict[str, Any]]:
         """``samples`` of an answer: its committed and planned segments at ``rate_hz``, capped."""
@@ -339,8 +428,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for r in rows.tolist()
         ]
 
+    def timed(request: Request, response: JSONResponse) -> JSONResponse:
+        response.headers["Server-Timing"] = request.state.server_timing
+        return response
+
     err: dict[str, Any] = {"model": schemas.ErrorResponse}
-    common: dict[int | str, dict[str, Any]] = {401: err, 413: err, 422: err, 503: err}
+    common: dict[int | str, dict[str, Any]] = {401: err, 408: err, 413: err, 422: err, 429: err, 503: err}
 
     # --- routes ----------------------------------------------------------------
 
@@ -352,41 +445,43 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Plan one receding-horizon window",
     )
     async def plan(
+        request: Request,
         req: Annotated[schemas.PlanRequest, Body(openapi_examples=schemas.plan_examples())],
     ) -> JSONResponse:
         over_cap(len(req.static_obstacles) + len(req.dynamic_obstacles))
         kwargs = req.planner_kwargs()
         budget = settings.plan_budget(req.time_budget_ms)
+
+        def job(ms: float) -> JSONResponse:
+            return answer(uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner), req.samples_hz)
+
         try:
-            result = await solve(
-                "window", budget, lambda ms: uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
-            )
+            return timed(request, await solve("window", request, budget, job))
         except InvalidInputError as e:
             raise invalid(e) from None
         except InfeasibleError as e:
-            return PlanJSONResponse(
-                {
-                    "status": "infeasible",
-                    "reason": e.reason,
-                    "segments": [],
-                    "tail": [],
-                    "backup": [],
-                    "backup_follows": 0,
-                    "backup_lap": 0,
-                    "commit": 0,
-                    "reached_goal": False,
-                    "objective_value": None,
-                    "min_clearance": None,
-                    "stats": None,
-                    "samples": [] if req.samples_hz is not None else None,
-                }
+            return timed(
+                request,
+                PlanJSONResponse(
+                    {
+                        "status": "infeasible",
+                        "reason": e.reason,
+                        "segments": [],
+                        "tail": [],
+                        "backup": [],
+                        "backup_follows": 0,
+                        "backup_lap": 0,
+                        "commit": 0,
+                        "reached_goal": False,
+                        "objective_value": None,
+                        "min_clearance": None,
+                        "stats": None,
+                        "samples": [] if req.samples_hz is not None else None,
+                    }
+                ),
             )
         except PlanningError as e:
             raise unavailable(e) from None
-        doc = result.to_dict()
-        if req.samples_hz is not None:
-            doc["samples"] = samples(result, req.samples_hz)
-        return PlanJSONResponse(doc)
 
     @app.post(
         "/missions",
@@ -396,38 +491,42 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Plan a whole mission (receding horizon or full knowledge)",
     )
     async def missions(
+        request: Request,
         req: Annotated[schemas.MissionRequest, Body(openapi_examples=schemas.mission_examples())],
     ) -> JSONResponse:
         over_cap(req.obstacle_count())
         doc = req.scenario_doc()
         fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
         budget = settings.mission_budget(req.time_budget_ms)
+
+        def job(ms: float) -> JSONResponse:
+            return answer(fn(doc, time_budget_ms=ms, planner=planner), req.samples_hz)
+
         try:
-            result = await solve("mission", budget, lambda ms: fn(doc, time_budget_ms=ms, planner=planner))
+            return timed(request, await solve("mission", request, budget, job))
         except InvalidInputError as e:
             raise invalid(e) from None
         except InfeasibleError as e:
-            return PlanJSONResponse(
-                {
-                    "status": "no_safe_plan",
-                    "reached_goal": False,
-                    "reason": e.reason,
-                    "mode": req.mode,
-                    "objective": req.objective,
-                    "segments": [],
-                    "backup": [],
-                    "backup_lap": 0,
-                    "windows": [],
-                    "metrics": None,
-                    "samples": [] if req.samples_hz is not None else None,
-                }
+            return timed(
+                request,
+                PlanJSONResponse(
+                    {
+                        "status": "no_safe_plan",
+                        "reached_goal": False,
+                        "reason": e.reason,
+                        "mode": req.mode,
+                        "objective": req.objective,
+                        "segments": [],
+                        "backup": [],
+                        "backup_lap": 0,
+                        "windows": [],
+                        "metrics": None,
+                        "samples": [] if req.samples_hz is not None else None,
+                    }
+                ),
             )
         except PlanningError as e:
             raise unavailable(e) from None
-        doc = result.to_dict()
-        if req.samples_hz is not None:
-            doc["samples"] = samples(result, req.samples_hz)
-        return PlanJSONResponse(doc)
 
     # Public, like the viewer page that loads it before any key is typed: it plans nothing.
     # A plain function, so FastAPI runs it in a worker thread (a dense field takes milliseconds).
@@ -454,16 +553,34 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def healthz() -> dict[str, str]:
         return {"status": "ok"}
 
-    @app.get("/readyz", responses={503: err}, summary="Readiness: the planner answers a tiny plan")
-    async def readyz() -> dict[str, Any]:
-        def tiny(ms: float) -> uavplan.WindowResult:
-            return uavplan.plan_window({"position": [0.0, 0.0]}, [30.0, 0.0], segments=1, time_budget_ms=ms)
+    self_check: dict[str, str] = {}
 
-        try:
-            result = await solve("readyz", 2000.0, tiny)
-        except (PlanningError, InvalidInputError) as e:
-            raise ApiError(503, None, f"the planner did not answer a tiny plan: {e}") from None
-        return {"status": "ready", "planner": result.status, "core_version": app.version}
+    def tiny_plan() -> str:
+        return uavplan.plan_window(
+            {"position": [0.0, 0.0]}, [30.0, 0.0], segments=1, time_budget_ms=2000.0
+        ).status
+
+    @app.get(
+        "/readyz",
+        responses={503: err},
+        summary="Readiness: the planner answered its self-check; never waits for a solver slot",
+    )
+    async def readyz() -> dict[str, Any]:
+        if "planner" not in self_check:
+            try:  # once per process, on the shared thread pool, not on a solver slot
+                self_check["planner"] = await anyio.to_thread.run_sync(
+                    _reraise_base(lambda _: tiny_plan()), 0.0
+                )
+            except (PlanningError, InvalidInputError, RuntimeError) as e:
+                raise ApiError(503, None, f"the planner did not answer a tiny plan: {e}") from None
+        return {
+            "status": "ready",
+            "planner": self_check["planner"],
+            "core_version": app.version,
+            "solver_slots": pool.slots,
+            "solving": pool.running(),
+            "queued": pool.queued(),
+        }
 
     @app.get(
         "/metrics",

@@ -11,11 +11,17 @@ import bisect
 import os
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
+
+#: The ``method`` label's values; any other method a client invents is counted as ``OTHER``, so
+#: that clients cannot grow the label set (and ``/metrics``) without bound.
+KNOWN_METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
+#: The ``method`` or ``route`` label of anything outside the fixed sets.
+OTHER = "other"
 
 LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0)
 
@@ -108,14 +114,32 @@ class Registry:
             "Planner wall time per call by kind and outcome.",
             ("kind", "outcome"),
         )
+        self.queued = Histogram(
+            "uavplan_solver_queue_seconds",
+            "Time a request waited for a solver slot, by kind.",
+            ("kind",),
+        )
         self.in_flight = 0
         self.started = time.time()
+        self._gauges: list[tuple[str, str, Callable[[], float]]] = []
+
+    def gauge(self, name: str, help_: str, read: Callable[[], float]) -> None:
+        """A gauge without labels, read when ``/metrics`` is rendered."""
+        self._gauges.append((name, help_, read))
+
+    def _render_gauges(self) -> list[str]:
+        out = []
+        for name, help_, read in self._gauges:
+            out += [f"# HELP {name} {help_}", f"# TYPE {name} gauge", f"{name} {_num(read())}"]
+        return out
 
     def render(self) -> str:
         lines = [
             *self.requests.render(),
             *self.latency.render(),
             *self.solve.render(),
+            *self.queued.render(),
+            *self._render_gauges(),
             "# HELP uavplan_http_requests_in_flight HTTP requests being served.",
             "# TYPE uavplan_http_requests_in_flight gauge",
             f"uavplan_http_requests_in_flight {self.in_flight}",
@@ -126,8 +150,24 @@ class Registry:
         return "\n".join(lines) + "\n"
 
 
+def method_label(method: str) -> str:
+    """``method`` if it is a standard HTTP method, else ``OTHER``."""
+    return method if method in KNOWN_METHODS else OTHER
+
+
+def route_label(scope: Scope) -> str:
+    """The matched route's template (a fixed set: the application's routes), else ``OTHER``.
+
+    Requests that never reach a route (401 from the key gate, 404, 413) count under ``OTHER``
+    unless a route matched: the raw path is the client's and would make the label unbounded."""
+    route = scope.get("route")
+    return getattr(route, "path", None) or OTHER
+
+
 class MetricsMiddleware:
-    """Counts every HTTP request and times it, labelled by the route template."""
+    """Counts every HTTP request and times it, labelled by route template, method and status, each
+    from a bounded set (unauthenticated requests too: their 401s show who is knocking, in one series
+    per route)."""
 
     def __init__(self, app: ASGIApp, registry: Registry) -> None:
         self.app = app
@@ -151,8 +191,6 @@ class MetricsMiddleware:
             await self.app(scope, receive, send_wrapper)
         finally:
             reg.in_flight -= 1
-            route = scope.get("route")
-            path = getattr(route, "path", None) or "unmatched"
-            labels = (path, scope.get("method", ""), str(status["code"]))
+            labels = (route_label(scope), method_label(scope.get("method", "")), str(status["code"]))
             reg.requests.inc(*labels)
             reg.latency.observe(time.perf_counter() - t0, *labels)

@@ -16,7 +16,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationInfo, field_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StrictBool,
+    ValidationInfo,
+    field_validator,
+)
 
 from uavplan import defaults as _core_defaults
 from uavplan import scenarios as _scenarios
@@ -32,6 +40,8 @@ COORD_BOUND = 1e6
 MIN_SEGMENT_TIME = 1e-3
 #: Hard per-list cap; the configurable total cap is ``Settings.max_obstacles``.
 HARD_MAX_OBSTACLES = 100_000
+#: A ``/plan`` goal this close to ``state.position`` is the start itself (422 naming ``goal``), m.
+GOAL_AT_START_M = 1e-6
 #: Most samples a ``samples_hz`` request may produce.
 MAX_SAMPLES = 100_000
 MAX_SEGMENTS: int = int(DEFAULTS["max_segments_per_window"])
@@ -65,7 +75,18 @@ Time = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-COORD_BOUND,
 SegmentTime = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=MIN_SEGMENT_TIME, le=COORD_BOUND)]
 Fraction = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)]
 HoldHorizon = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=MAX_HOLD_HORIZON)]
-Count = Annotated[int, Field(strict=True)]
+
+
+def _whole_number(v: Any) -> Any:
+    """A JSON number with no fractional part as an int: JSON Schema's ``integer`` (which the
+    OpenAPI document states) accepts ``3.0``, so the service does too. Anything else is left for
+    the strict check to refuse (``3.5``, ``"3"``, ``true``)."""
+    if isinstance(v, float) and v.is_integer() and abs(v) <= 2**53:
+        return int(v)
+    return v
+
+
+Count = Annotated[int, Field(strict=True), BeforeValidator(_whole_number)]
 
 
 def _nonzero(v: tuple[float, float] | None) -> tuple[float, float] | None:
@@ -218,6 +239,16 @@ class PlanRequest(Strict):
         default=None,
         description=f"also return time-parameterised samples at this rate (at most {MAX_SAMPLES} in all)",
     )
+
+    @field_validator("goal")
+    @classmethod
+    def _goal_elsewhere(cls, v: tuple[float, float], info: ValidationInfo) -> tuple[float, float]:
+        state = info.data.get("state")
+        if state is not None and math.dist(v, state.position) <= GOAL_AT_START_M:
+            raise ValueError(
+                "equals state.position: a window that starts at its goal has nothing to plan toward"
+            )
+        return v
 
     @field_validator("samples_hz")
     @classmethod

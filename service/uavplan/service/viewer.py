@@ -19,9 +19,33 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.responses import Response
+from starlette.types import Scope
 
 #: The page's files, inside the installed package.
 STATIC_DIR = Path(__file__).resolve().with_name("static")
+
+#: Sent with the page and its files: it loads only its own script and style (no inline code,
+#: no CDN) and talks only to this service; it may not be framed, sniffed or sent a referrer.
+SECURITY_HEADERS = {
+    "Content-Security-Policy": (
+        "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+        "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'"
+    ),
+    "X-Content-Type-Options": "nosniff",
+    "X-Frame-Options": "DENY",
+    "Referrer-Policy": "no-referrer",
+    "Cross-Origin-Opener-Policy": "same-origin",
+}
+
+
+class _ViewerFiles(StaticFiles):
+    """The viewer's static files, with its security headers."""
+
+    async def get_response(self, path: str, scope: Scope) -> Response:
+        response = await super().get_response(path, scope)
+        response.headers.update(SECURITY_HEADERS)
+        return response
 
 
 def mount_viewer(app: FastAPI) -> FastAPI:
@@ -35,8 +59,10 @@ def mount_viewer(app: FastAPI) -> FastAPI:
     index = STATIC_DIR / "index.html"
 
     async def viewer_page() -> FileResponse:
-        return FileResponse(index, media_type="text/html", headers={"Cache-Control": "no-cache"})
+        return FileResponse(
+            index, media_type="text/html", headers={"Cache-Control": "no-cache", **SECURITY_HEADERS}
+        )
 
     app.add_api_route("/", viewer_page, methods=["GET"], include_in_schema=False)
-    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    app.mount("/static", _ViewerFiles(directory=STATIC_DIR), name="static")
     return app

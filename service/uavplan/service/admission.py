@@ -1,0 +1,143 @@
+"""Admission control: a fixed number of solver threads and a short queue in front of them.
+
+A request that finds every slot busy and the queue full is refused at once (:class:`Overloaded`,
+429 with ``Retry-After``) instead of burning its budget in a queue. A queued request whose budget
+runs out before a slot frees is taken off the queue and refused (:class:`BudgetSpentQueueing`)
+when its budget ends, not later. A slot is a thread of the pool's own executor, so a solve that
+the service has stopped waiting for (the backstop timeout) still holds its slot until it really
+returns: never more solves run at once than there are slots.
+
+Runs on asyncio (uvicorn's loop): a finishing thread wakes its waiter through the loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import TypeVar
+
+import anyio
+
+T = TypeVar("T")
+
+#: The budget a job gets when none is left, ms: the planner then gives its own deadline answer.
+MIN_BUDGET_MS = 0.001
+
+
+class Overloaded(Exception):
+    """Every slot is busy and the queue is full."""
+
+
+class BudgetSpentQueueing(Exception):
+    """The request's budget ran out while it waited for a slot."""
+
+    def __init__(self, waited_s: float) -> None:
+        super().__init__(f"waited {waited_s * 1e3:.0f} ms for a solver slot; the time budget ran out")
+        self.waited_s = waited_s
+
+
+class Abandoned(Exception):
+    """The solve outlived the backstop; it keeps its slot until it returns."""
+
+
+@dataclass
+class Timing:
+    """Where a request's time went: waiting for a solver slot, then solving."""
+
+    queued_s: float = 0.0
+    solved_s: float = 0.0
+
+
+class SolverPool:
+    """``slots`` solver threads and at most ``queue`` requests waiting for one."""
+
+    def __init__(self, slots: int, queue: int) -> None:
+        self.slots, self.queue = slots, queue
+        self._executor = ThreadPoolExecutor(max_workers=slots, thread_name_prefix="uavplan-solver")
+        self._lock = threading.Lock()
+        self._admitted = 0  # submitted and not finished: running or queued
+        self._running = 0
+
+    def running(self) -> int:
+        return self._running
+
+    def queued(self) -> int:
+        return max(self._admitted - self._running, 0)
+
+    def shutdown(self) -> None:
+        self._executor.shutdown(wait=False, cancel_futures=True)
+
+    def _admit(self) -> bool:
+        """Counts the request in; whether it must queue (every slot busy)."""
+        with self._lock:
+            if self._admitted >= self.slots + self.queue:
+                raise Overloaded
+            self._admitted += 1
+            return self._admitted > self.slots
+
+    def _release(self, _: Future[T]) -> None:
+        with self._lock:
+            self._admitted -= 1
+
+    async def run(
+        self,
+        job: Callable[[float], T],
+        *,
+        arrived: float,
+        budget_s: float,
+        backstop_s: float,
+        timing: Timing,
+    ) -> T:
+        """``job(remaining_budget_ms)`` on a solver thread, the budget counted from ``arrived``
+        (``time.perf_counter()``); :class:`Abandoned` after ``backstop_s`` of solving. ``timing``
+        is filled in as the request goes, whatever the outcome.
+
+        A budget the request itself used up before it was queued (reading and validating it)
+        still reaches the job, as a token budget: the planner then answers its own deadline."""
+        must_queue = self._admit()
+        submitted = time.perf_counter()
+        loop = asyncio.get_running_loop()
+        started = asyncio.Event()
+
+        def work() -> T:
+            began = time.perf_counter()
+            timing.queued_s = began - submitted
+            with self._lock:
+                self._running += 1
+            try:
+                _call_soon(loop, started.set)
+                remaining_s = budget_s - (began - arrived)
+                if remaining_s <= 0 and must_queue:
+                    raise BudgetSpentQueueing(timing.queued_s)
+                return job(max(remaining_s * 1e3, MIN_BUDGET_MS))
+            finally:
+                timing.solved_s = time.perf_counter() - began
+                with self._lock:
+                    self._running -= 1
+
+        future = self._executor.submit(work)
+        future.add_done_callback(self._release)
+        try:
+            if must_queue:
+                with anyio.move_on_after(max(budget_s - (time.perf_counter() - arrived), 0.0)):
+                    await started.wait()
+                if not started.is_set() and future.cancel():
+                    raise BudgetSpentQueueing(time.perf_counter() - submitted)
+            with anyio.fail_after(backstop_s):
+                return await asyncio.wrap_future(future)
+        except TimeoutError:
+            raise Abandoned from None
+        finally:
+            # A queued job nobody waits for any more is dropped; a running one runs on, in its slot.
+            future.cancel()
+
+
+def _call_soon(loop: asyncio.AbstractEventLoop, fn: Callable[[], object]) -> None:
+    try:
+        loop.call_soon_threadsafe(fn)
+    except RuntimeError:  # the loop closed (shutdown): nobody is waiting any more
+        pass
