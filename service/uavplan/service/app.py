@@ -556,9 +556,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     self_check: dict[str, str] = {}
 
     def tiny_plan() -> str:
-        return uavplan.plan_window(
-            {"position": [0.0, 0.0]}, [30.0, 0.0], segments=1, time_budget_ms=2000.0
-        ).status
+        doc = {
+            "state": {"position": [0.0, 0.0]},
+            "goal": [30.0, 0.0],
+            "segments": 1,
+            "time_budget_ms": 2000.0,
+        }
+        return planner.plan_window(doc).status
 
     @app.get(
         "/readyz",
