@@ -357,7 +357,9 @@ impl GuideMap {
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
         fn nested<T>(v: &[Vec<T>]) -> usize {
-            v.iter().map(|inner| inner.capacity() * size_of::<T>()).sum::<usize>()
+            v.iter()
+                .map(|inner| inner.capacity() * size_of::<T>())
+                .sum::<usize>()
                 + v.len() * size_of::<Vec<T>>()
         }
         self.circles.capacity() * size_of::<Circle>()
@@ -1058,12 +1060,21 @@ mod tests {
         let cache = GuideCache::new(16, 1000).with_max_bytes(bound);
         for k in 0..6 {
             cache.get_or_build(goal, row(40, 10.0 * k as f64), None);
-            assert!(cache.bytes_held() <= bound, "{} > {}", cache.bytes_held(), bound);
+            assert!(
+                cache.bytes_held() <= bound,
+                "{} > {}",
+                cache.bytes_held(),
+                bound
+            );
         }
         assert_eq!(cache.len(), 2);
         // The newest guide is the one kept: asking again returns it.
-        let a = cache.get_or_build(goal, row(40, 50.0), None).expect("cached");
-        let b = cache.get_or_build(goal, row(40, 50.0), None).expect("cached");
+        let a = cache
+            .get_or_build(goal, row(40, 50.0), None)
+            .expect("cached");
+        let b = cache
+            .get_or_build(goal, row(40, 50.0), None)
+            .expect("cached");
         assert!(Arc::ptr_eq(&a, &b));
         // A guide larger than the whole bound is built and answered, never kept.
         let small = GuideCache::new(16, 1000).with_max_bytes(one / 2);
