@@ -410,3 +410,23 @@ def test_connections_beyond_the_cap_are_refused(server: tuple[str, int]) -> None
     finally:
         for s in idle:
             s.close()
+
+
+# --- #3 bounded mission answers --------------------------------------------------------------
+
+
+def test_mission_answers_are_bounded_by_the_window_cap() -> None:
+    # The paper field's 141 m take at least 10 windows of 15 m (its mission flies 13).
+    with TestClient(create_app(Settings(max_mission_windows=10))) as c:
+        r = c.post("/missions", json={**PAPER, "max_steps": 11})
+        assert r.status_code == 422 and _detail(r)["field"] == "max_steps", r.text
+        assert "at most 10" in _detail(r)["reason"]
+        # With segments of at most 12 m no 10 windows can arrive: refused before planning.
+        far = {**PAPER, "goal": [PAPER["start"][0] + 100.0, PAPER["start"][1] + 100.0]}
+        r = c.post("/missions", json={**far, "static_obstacles": [], "limits": {"max_length": 12.0}})
+        assert r.status_code == 422 and "at least 12 windows" in _detail(r)["reason"], r.text
+        # Without max_steps the mission stops at the cap and says so.
+        r = c.post("/missions", json={**PAPER, "time_budget_ms": 20_000})
+        assert r.status_code == 200, r.text
+        doc = r.json()
+        assert doc["status"] == "step_budget_exhausted" and len(doc["windows"]) == 10

@@ -408,6 +408,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 f"{n} obstacles in total; at most {settings.max_obstacles} are accepted",
             )
 
+    def capped_steps(req: schemas.MissionRequest) -> dict[str, int]:
+        """``max_steps`` within ``max_mission_windows`` (bounded answers), or a 422 naming it."""
+        cap = settings.max_mission_windows
+        if req.max_steps is not None and req.max_steps > cap:
+            raise ApiError(422, "max_steps", f"{req.max_steps} windows requested; at most {cap} are served")
+        distance = math.dist(req.start, req.goal)
+        fewest = math.ceil(distance / req.limits.max_length)
+        if fewest > cap:
+            raise ApiError(
+                422,
+                "max_steps",
+                f"start to goal takes at least {fewest} windows (segments of at most "
+                f"{req.limits.max_length:g} m); at most {cap} are served",
+            )
+        if req.max_steps is not None:
+            return {"max_steps": req.max_steps}
+        # The core's own budget when none is sent (Mission::step_budget in the core's mission
+        # module): kept unless it exceeds the cap.
+        core_default = math.ceil(4.0 * distance / req.limits.min_length) + 40
+        return {"max_steps": cap} if core_default > cap else {}
+
     def answer(
         result: uavplan.WindowResult | uavplan.MissionResult, samples_hz: float | None
     ) -> JSONResponse:
@@ -495,7 +516,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         req: Annotated[schemas.MissionRequest, Body(openapi_examples=schemas.mission_examples())],
     ) -> JSONResponse:
         over_cap(req.obstacle_count())
-        doc = req.scenario_doc()
+        doc = {**req.scenario_doc(), **capped_steps(req)}
         fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
         budget = settings.mission_budget(req.time_budget_ms)
 

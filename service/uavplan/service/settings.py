@@ -39,6 +39,13 @@ class Settings(BaseSettings):
     max_mission_budget_ms: float = Field(
         default=60_000.0, gt=0, description="cap on a requested mission budget"
     )
+    max_mission_windows: int = Field(
+        default=5000,
+        ge=1,
+        description="most windows (so committed segments and `windows` entries) a `POST /missions` answer "
+        "holds: a larger `max_steps`, or a mission whose straight line alone needs more, is a 422 naming "
+        "`max_steps`; a mission without `max_steps` stops at it (`step_budget_exhausted`)",
+    )
     solver_threads: int = Field(
         default_factory=lambda: os.cpu_count() or 1,
         ge=1,
