@@ -360,7 +360,7 @@ impl GuideMap {
             v.iter()
                 .map(|inner| inner.capacity() * size_of::<T>())
                 .sum::<usize>()
-                + v.len() * size_of::<Vec<T>>()
+                + std::mem::size_of_val(v)
         }
         self.circles.capacity() * size_of::<Circle>()
             + nested(&self.grid.cells)
