@@ -1080,7 +1080,14 @@ def _free_port() -> int:
 @pytest.fixture
 def live_server() -> Iterator[str]:
     port = _free_port()
-    env = {**os.environ, "UAVPLAN_API_KEY": "live-key", "UAVPLAN_DEFAULT_TIME_BUDGET_MS": "10000"}
+    # A queue long enough for all 8 concurrent clients below, even if they all reach one worker
+    # (a shorter one answers the excess 429 at once: tests/test_overload.py).
+    env = {
+        **os.environ,
+        "UAVPLAN_API_KEY": "live-key",
+        "UAVPLAN_DEFAULT_TIME_BUDGET_MS": "10000",
+        "UAVPLAN_SOLVER_QUEUE": "8",
+    }
     cmd = [
         sys.executable,
         "-m",

@@ -50,6 +50,8 @@ class Timing:
 
     queued_s: float = 0.0
     solved_s: float = 0.0
+    #: Every slot was busy when it came: it waited behind other solves.
+    had_to_queue: bool = False
 
 
 class SolverPool:
@@ -98,7 +100,7 @@ class SolverPool:
 
         A budget the request itself used up before it was queued (reading and validating it)
         still reaches the job, as a token budget: the planner then answers its own deadline."""
-        must_queue = self._admit()
+        must_queue = timing.had_to_queue = self._admit()
         submitted = time.perf_counter()
         loop = asyncio.get_running_loop()
         started = asyncio.Event()

@@ -383,7 +383,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if isinstance(e, Abandoned):
             return ApiError(503, "time_budget_ms", "the planner did not answer within its time budget")
         assert isinstance(e, DeadlineError)
-        if timing.queued_s > QUEUED_SHARE_FOR_503 * budget_ms / 1e3:
+        if timing.had_to_queue and timing.queued_s > QUEUED_SHARE_FOR_503 * budget_ms / 1e3:
             return ApiError(
                 503,
                 "time_budget_ms",
