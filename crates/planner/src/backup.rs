@@ -63,7 +63,7 @@ pub struct Sensed {
 impl Sensed {
     /// Whether `c` lies inside the disk: its control points do (the curve
     /// lies in their convex hull), or each half of it does.
-    fn contains(&self, c: &QuadBezier, depth: usize) -> bool {
+    pub(crate) fn contains(&self, c: &QuadBezier, depth: usize) -> bool {
         let inside = |p: &Vec2| (p - self.centre).norm() <= self.radius;
         if c.p.iter().all(inside) {
             return true;

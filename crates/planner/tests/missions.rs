@@ -649,3 +649,35 @@ fn a_goal_walled_in_by_a_ring_ends_holding_safely_with_the_reason() {
     let lap = planner::backup::closed_lap(&result.backup).expect("it is left on a closed lap");
     assert!(closes(&result.backup, lap));
 }
+
+#[test]
+fn what_a_window_commits_to_lies_inside_what_it_has_sensed_even_with_a_short_sensor() {
+    // Sensors shorter than the window's reach (3 × 15 m): a plan may run
+    // past what was seen, but the part of it the aircraft commits to, and
+    // the backup after it, may not.
+    let field = ObstacleField::new(&[], &[]);
+    let mut planned = 0;
+    for sensor in [12.0, 14.0, 16.0, 18.0, 20.0, 24.0, 30.0] {
+        let config = PlannerConfig {
+            field_of_view: Some(sensor),
+            ..PlannerConfig::default()
+        };
+        let start = Vec2::new(0.0, 0.0);
+        let req = window_to_the_goal(&field, &config, start, Vec2::new(8.0, 8.0));
+        let Ok(plan) = plan_window(&req) else {
+            continue; // no backed plan fits: the window fails, which is safe
+        };
+        planned += 1;
+        for s in committed(&plan) {
+            for k in 0..=50 {
+                let p = s.curve.point(k as f64 / 50.0);
+                assert!(
+                    (p - start).norm() <= sensor + 1e-9,
+                    "sensor {sensor} m: a committed point {:.2} m out",
+                    (p - start).norm()
+                );
+            }
+        }
+    }
+    assert!(planned >= 2, "open space leaves room for backed plans");
+}

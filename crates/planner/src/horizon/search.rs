@@ -184,12 +184,19 @@ impl<'a> Search<'a> {
     /// branching off as late as one verifies: after its last segment, else
     /// after an earlier one. Only the first segment is flown before the
     /// next window, so a backup after any of them keeps the aircraft safe;
-    /// a later branch leaves more of the plan to fall back on. `None` for
-    /// arrivals, without backups, or when none verifies.
+    /// a later branch leaves more of the plan to fall back on. The plan up
+    /// to the branch is part of what the aircraft commits to, so it must lie
+    /// inside the sensed space as the backup does: with a field of view
+    /// shorter than the window's reach, a plan can run past what was seen.
+    /// `None` for arrivals, without backups, or when none verifies.
     fn backup_after(&self, problem: &WindowProblem, curves: &[QuadBezier]) -> Option<Backup> {
         let spec = self.backup.as_ref().filter(|_| !problem.terminal)?;
         let dt = problem.limits.segment_time;
-        (1..=curves.len()).rev().find_map(|k| {
+        let sensed = curves
+            .iter()
+            .take_while(|c| spec.check.sensed.contains(c, 4))
+            .count();
+        (1..=sensed).rev().find_map(|k| {
             let end_time = problem.start_time + k as f64 * dt;
             find_backup(
                 &curves[k - 1],
