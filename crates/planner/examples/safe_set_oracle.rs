@@ -43,6 +43,7 @@ fn main() {
                     radius: sensed_radius,
                 },
                 horizon: with_backup.hold_horizon,
+                deadline: None,
             };
             let on = &path[i + 1..(i + 1 + max_on).min(path.len())];
             steps += 1;

@@ -36,6 +36,7 @@ use crate::horizon::{PlannerConfig, Segment, State};
 use crate::limits::Limits;
 use crate::obstacles::{Obstacle, ObstacleField};
 use std::f64::consts::PI;
+use std::time::Instant;
 
 /// The most sides a holding pattern may have: more would be a circle so
 /// large it is rarely clear.
@@ -87,6 +88,10 @@ pub struct BackupCheck<'a> {
     /// How long past the plan's end the backup must stay clear of every
     /// known moving obstacle, s; at least one lap is always checked.
     pub horizon: f64,
+    /// When to stop looking: a backup not verified by then counts as none.
+    /// Each check is exact over every obstacle for the whole horizon, so on
+    /// a large map many of them can outlast a window's budget.
+    pub deadline: Option<Instant>,
 }
 
 /// A backup: the transition after a plan, then the closed holding pattern
@@ -520,6 +525,9 @@ fn closed_backup(
     patterns: &Patterns,
     check: &BackupCheck,
 ) -> Option<Backup> {
+    if check.deadline.is_some_and(|d| Instant::now() >= d) {
+        return None;
+    }
     let (legs, lap_start) = patterns.backup_legs(prefix, side)?;
     let dt = patterns.limits.segment_time;
     let mut backup = Backup {
@@ -590,6 +598,7 @@ mod tests {
                 radius: sensed,
             },
             horizon: 10.0,
+            deadline: None,
         }
     }
 

@@ -239,7 +239,7 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
     let mut sight = see(req);
     let mut warnings: Vec<String> = sight.warning.take().into_iter().collect();
     let base = base_problem(req, &sight);
-    let backup = backup_spec(req.config, &sight);
+    let backup = backup_spec(req, &sight);
     let mut search = Search::new(req.deadline, req.config.limits.loiter_radius(), backup);
     arrive(req, &base, &mut search);
     recede(req, &base, &mut search, &mut warnings);
@@ -304,7 +304,8 @@ fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> 
 
 /// How this window checks backups: against what it sees, for the
 /// configured horizon; `None` when backups are off.
-fn backup_spec<'s>(config: &PlannerConfig, sight: &'s Sight) -> Option<BackupSpec<'s>> {
+fn backup_spec<'s>(req: &WindowRequest, sight: &'s Sight) -> Option<BackupSpec<'s>> {
+    let config = req.config;
     if !config.backup {
         return None;
     }
@@ -313,6 +314,7 @@ fn backup_spec<'s>(config: &PlannerConfig, sight: &'s Sight) -> Option<BackupSpe
             obstacles: &sight.backup_view.obstacles,
             sensed: sight.sensed,
             horizon: config.hold_horizon,
+            deadline: req.deadline,
         },
         patterns: Patterns::new(&config.limits),
     })

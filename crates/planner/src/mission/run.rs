@@ -84,8 +84,9 @@ pub(super) struct Committed {
     backup_from: usize,
     /// The chain's last segment may be short (an arrival's fallback).
     short_last: bool,
-    /// The whole plan after the segment flown last, also past where the
-    /// backup branches off: the next window's warm start. The plan's later
+    /// The whole plan (and its viability tail) after the segment flown
+    /// last, also past where the backup branches off: the next window's
+    /// warm start. The plan's later
     /// segments passed the exact check, so shifted on they are a guess the
     /// SCP settles from in a step or two; the backup alone would only curl
     /// up.
@@ -96,7 +97,7 @@ impl Committed {
     /// A window's plan, its first segment about to be flown.
     fn from_plan(plan: &WindowPlan) -> Self {
         let mut chain = [plan.segments.clone(), plan.tail.clone()].concat();
-        let look_ahead = plan.segments.get(1..).unwrap_or_default().to_vec();
+        let look_ahead = chain.get(1..).unwrap_or_default().to_vec();
         if let Some(b) = &plan.backup {
             chain.truncate(b.follows);
         }
