@@ -155,6 +155,29 @@ impl Grid {
         out
     }
 
+    /// The parameter range [t0, t1] of the segment from `a` to `b` that lies
+    /// on the grid's rectangle (Liang–Barsky clipping); `None` when it
+    /// misses it. Every circle lies well inside that rectangle.
+    fn clip(&self, a: Vec2, b: Vec2) -> Option<(f64, f64)> {
+        let lo = self.origin;
+        let hi = self.origin + Vec2::new(self.nx as f64, self.ny as f64) * self.cell;
+        let d = b - a;
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for axis in 0..2 {
+            if d[axis] == 0.0 {
+                if a[axis] < lo[axis] || a[axis] > hi[axis] {
+                    return None;
+                }
+                continue;
+            }
+            let u = (lo[axis] - a[axis]) / d[axis];
+            let v = (hi[axis] - a[axis]) / d[axis];
+            t0 = t0.max(u.min(v));
+            t1 = t1.min(u.max(v));
+        }
+        (t0 <= t1).then_some((t0, t1))
+    }
+
     /// Circles registered in the cell of `p`, if `p` is on the grid.
     fn at(&self, p: Vec2) -> &[u32] {
         let q = (p - self.origin) / self.cell;
@@ -413,12 +436,17 @@ impl GuideMap {
         if self.circles.is_empty() {
             return true;
         }
+        // Only the part on the grid can meet a circle; sampling the whole of
+        // a segment far longer than the map would take without bound.
+        let Some((t0, t1)) = self.grid.clip(a, b) else {
+            return true;
+        };
         let d = b - a;
-        let len = d.norm();
+        let len = d.norm() * (t1 - t0);
         let n = (len / self.grid.cell).ceil().max(1.0) as usize;
         let mut last: &[u32] = &[];
         for s in 0..=n {
-            let cell = self.grid.at(a + d * (s as f64 / n as f64));
+            let cell = self.grid.at(a + d * (t0 + (t1 - t0) * s as f64 / n as f64));
             if std::ptr::eq(cell, last) {
                 continue;
             }
@@ -887,6 +915,20 @@ mod tests {
             center: Vec2::new(x, y),
             radius: r,
         }
+    }
+
+    #[test]
+    fn a_segment_far_longer_than_the_map_is_judged_by_its_part_on_the_map() {
+        // One tiny circle makes the grid's cells tiny; a segment a thousand
+        // kilometres long is sampled only where it crosses the grid.
+        let map = GuideMap::new(Vec2::new(5.0, 5.0), vec![circle(0.0, 0.0, 1e-3)]);
+        let far = 1e6;
+        assert!(!map.segment_clear(Vec2::new(-far, 0.0), Vec2::new(far, 0.0)));
+        assert!(!map.segment_clear(Vec2::new(-far, -far), Vec2::new(far, far)));
+        assert!(map.segment_clear(Vec2::new(-far, 1.0), Vec2::new(far, 1.0)));
+        assert!(map.segment_clear(Vec2::new(-far, 5.0), Vec2::new(-far, -5.0)));
+        assert!(map.segment_clear(Vec2::new(3.0, -far), Vec2::new(3.0, far)));
+        assert!(!map.segment_clear(Vec2::new(0.0, -far), Vec2::new(0.0, far)));
     }
 
     proptest! {
