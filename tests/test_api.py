@@ -19,6 +19,7 @@ import httpx
 import numpy as np
 import pytest
 import uavplan
+from conftest import wait_until_healthy
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -1105,17 +1106,7 @@ def live_server() -> Iterator[str]:
     )
     url = f"http://127.0.0.1:{port}"
     try:
-        for _ in range(150):  # up to ~30 s to come up
-            if proc.poll() is not None:
-                pytest.fail(f"server exited with {proc.returncode}")
-            try:
-                if httpx.get(f"{url}/healthz", timeout=1.0).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.2)
-        else:
-            pytest.fail("server did not come up")
+        wait_until_healthy(proc, url)
         yield url
     finally:
         stop_server(proc)

@@ -25,6 +25,7 @@ from typing import Any
 import httpx
 import pytest
 import uavplan
+from conftest import wait_until_healthy
 from fastapi.testclient import TestClient
 from uavplan import scenarios
 from uavplan.service import app as app_module
@@ -367,17 +368,7 @@ def server() -> Iterator[tuple[str, int]]:
         cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
     try:
-        for _ in range(150):
-            if proc.poll() is not None:
-                pytest.fail(f"server exited with {proc.returncode}")
-            try:
-                if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1.0).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.2)
-        else:
-            pytest.fail("server did not come up")
+        wait_until_healthy(proc, f"http://127.0.0.1:{port}")
         yield "127.0.0.1", port
     finally:
         stop_server(proc)
