@@ -38,6 +38,7 @@ fn main() {
         for i in 0..path.len().saturating_sub(arriving) {
             let check = BackupCheck {
                 obstacles: &mission.field.obstacles,
+                keepouts: &[],
                 sensed: Sensed {
                     centre: path[i].p[0],
                     radius: sensed_radius,

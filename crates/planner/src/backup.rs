@@ -30,9 +30,10 @@
 //! which shares no code with the construction.
 
 use crate::bezier::{QuadBezier, Vec2};
-use crate::check::{check_chain, Tolerance};
+use crate::check::{check_chain, check_keepouts, Tolerance};
 use crate::guidance::GuideMap;
 use crate::horizon::{PlannerConfig, Segment, State};
+use crate::keepout::{Flight, Keepout};
 use crate::limits::Limits;
 use crate::obstacles::{Obstacle, ObstacleField};
 use std::f64::consts::PI;
@@ -83,6 +84,10 @@ pub struct BackupCheck<'a> {
     /// The obstacles known when it is built (those in view), grown by the
     /// safety margin.
     pub obstacles: &'a [Obstacle],
+    /// The keep-out discs known then (other aircraft's flights, growing
+    /// movers), grown by the safety margin: a flight is kept clear of for
+    /// all time (see `keepout`), any other over the backup as built.
+    pub keepouts: &'a [Keepout],
     /// The space known to be clear or known to be blocked.
     pub sensed: Sensed,
     /// How long past the plan's end the backup must stay clear of every
@@ -177,15 +182,18 @@ pub fn still_clear(
         config.safety_margin,
     );
     let curves: Vec<QuadBezier> = chain.iter().map(|s| s.curve).collect();
-    check_chain(
+    let tol = Tolerance::default();
+    let mut verdict = check_chain(
         &curves,
         state.time,
         &config.limits,
         &view.obstacles,
         short_last,
-        &Tolerance::default(),
-    )
-    .is_feasible()
+        &tol,
+    );
+    let dt = config.limits.segment_time;
+    check_keepouts(&curves, state.time, dt, &view.keepouts, &tol, &mut verdict);
+    verdict.is_feasible()
 }
 
 /// `v` turned by `angle`, rad, counter-clockwise.
@@ -562,12 +570,19 @@ pub fn verified(last: &QuadBezier, backup: &Backup, limits: &Limits, check: &Bac
         .filter(|o| (o.center - centre).norm() - o.radius <= reach)
         .collect();
     let tol = Tolerance::default();
+    let flown = Flight {
+        start_time: t0,
+        segment_time: limits.segment_time,
+        curves: curves.clone(),
+        lap_len: backup.lap_len,
+    };
     backup
         .segments
         .iter()
         .all(|s| check.sensed.contains(&s.curve, 4))
         && check_chain(once, t0, limits, &near, false, &tol).is_feasible()
         && check_chain(&curves, t0, limits, &movers, false, &tol).is_feasible()
+        && check.keepouts.iter().all(|k| k.clear_of_flight(&flown))
 }
 
 /// A disk holding every control point of `curves`, hence the curves.
@@ -593,6 +608,7 @@ mod tests {
     fn open(sensed: f64) -> BackupCheck<'static> {
         BackupCheck {
             obstacles: &[],
+            keepouts: &[],
             sensed: Sensed {
                 centre: Vec2::zeros(),
                 radius: sensed,

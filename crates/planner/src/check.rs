@@ -4,6 +4,7 @@
 //! closest approach in each obstacle's moving frame.
 
 use crate::bezier::QuadBezier;
+use crate::keepout::Keepout;
 use crate::limits::Limits;
 use crate::obstacles::Obstacle;
 
@@ -87,6 +88,18 @@ pub enum Violation {
         /// inside.
         clearance: f64,
     },
+    /// The segment comes closer to a keep-out disc (another aircraft's
+    /// flight, or a growing mover) than `Tolerance::clearance` while it is
+    /// flown.
+    Intrusion {
+        /// Index of the offending segment.
+        segment: usize,
+        /// Index into the keep-out discs the chain was checked against.
+        keepout: usize,
+        /// Least distance to the disc's boundary (its largest radius on
+        /// each piece, see `Keepout::clearance`), m; negative inside.
+        clearance: f64,
+    },
     /// Segments `joint − 1` and `joint` do not meet with a common point and
     /// tangent (C1).
     Discontinuous {
@@ -115,7 +128,9 @@ impl Violation {
             Violation::TooShort { length, .. } => limits.min_length - length,
             Violation::TooLong { length, .. } => length - limits.max_length,
             Violation::TooTight { radius, .. } => limits.min_turn_radius - radius,
-            Violation::Collision { clearance, .. } => -clearance,
+            Violation::Collision { clearance, .. } | Violation::Intrusion { clearance, .. } => {
+                -clearance
+            }
             Violation::TooSlow { speed, .. } => limits.min_speed() - speed,
             Violation::TooFast { speed, .. } => speed - limits.max_speed(),
             Violation::Discontinuous { mismatch, .. } => *mismatch,
@@ -176,6 +191,32 @@ pub fn check_chain(
     Verdict {
         violations,
         min_clearance,
+    }
+}
+
+/// Adds to `verdict` every keep-out disc the chain (segment i flown over
+/// [start_time + i·Δt, start_time + (i+1)·Δt]) comes too close to.
+pub fn check_keepouts(
+    curves: &[QuadBezier],
+    start_time: f64,
+    dt: f64,
+    keepouts: &[Keepout],
+    tol: &Tolerance,
+    verdict: &mut Verdict,
+) {
+    for (i, c) in curves.iter().enumerate() {
+        let t0 = start_time + i as f64 * dt;
+        for (j, k) in keepouts.iter().enumerate() {
+            let clearance = k.clearance(c, t0, dt);
+            verdict.min_clearance = verdict.min_clearance.min(clearance);
+            if clearance < tol.clearance {
+                verdict.violations.push(Violation::Intrusion {
+                    segment: i,
+                    keepout: j,
+                    clearance,
+                });
+            }
+        }
     }
 }
 

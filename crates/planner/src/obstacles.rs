@@ -3,6 +3,7 @@
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
+use crate::keepout::Keepout;
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +37,8 @@ pub enum ObstacleKind {
     Static,
     /// `dynamic_obstacles`: moves at its constant velocity.
     Dynamic,
+    /// `aircraft`: another aircraft of the fleet, along its planned flight.
+    Aircraft,
 }
 
 impl ObstacleId {
@@ -45,6 +48,7 @@ impl ObstacleId {
         match self.kind {
             ObstacleKind::Static => format!("static_obstacles[{}]", self.index),
             ObstacleKind::Dynamic => format!("dynamic_obstacles[{}]", self.index),
+            ObstacleKind::Aircraft => format!("aircraft[{}]", self.index),
         }
     }
 }
@@ -128,13 +132,18 @@ impl Obstacle {
     }
 }
 
-/// Every obstacle a plan must respect, static ones first.
+/// Every obstacle a plan must respect, static ones first, then the
+/// keep-out discs that follow a track or grow (`keepout`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ObstacleField {
     /// The obstacles, static ones first.
     pub obstacles: Vec<Obstacle>,
     /// Where each of `obstacles` came from, index for index (same length).
     pub ids: Vec<ObstacleId>,
+    /// Other aircraft's flights, and movers whose radius grows.
+    pub keepouts: Vec<Keepout>,
+    /// Where each of `keepouts` came from, index for index.
+    pub keepout_ids: Vec<ObstacleId>,
 }
 
 impl ObstacleField {
@@ -159,19 +168,37 @@ impl ObstacleField {
         field
     }
 
-    /// Number of obstacles, static and moving.
+    /// Adds a keep-out disc, named by `id` in reports and errors.
+    pub fn push_keepout(&mut self, keepout: Keepout, id: ObstacleId) {
+        self.keepouts.push(keepout);
+        self.keepout_ids.push(id);
+    }
+
+    /// Number of obstacles, static and moving, keep-out discs included.
     pub fn len(&self) -> usize {
-        self.obstacles.len()
+        self.obstacles.len() + self.keepouts.len()
     }
 
     /// The field holds no obstacle.
     pub fn is_empty(&self) -> bool {
-        self.obstacles.is_empty()
+        self.len() == 0
     }
 
     pub(crate) fn validate(&self) -> Result<(), PlanError> {
         for (o, id) in self.obstacles.iter().zip(&self.ids) {
             o.validate(*id)?;
+        }
+        for (k, id) in self.keepouts.iter().zip(&self.keepout_ids) {
+            k.validate(&id.field())?;
+        }
+        Ok(())
+    }
+
+    /// Refuses a flight off the grid of a window planned from `time` with
+    /// segments of `dt` (see `Keepout::validate_grid`).
+    pub(crate) fn validate_grid(&self, time: f64, dt: f64) -> Result<(), PlanError> {
+        for (k, id) in self.keepouts.iter().zip(&self.keepout_ids) {
+            k.validate_grid(&id.field(), time, dt)?;
         }
         Ok(())
     }
@@ -206,16 +233,32 @@ impl ObstacleField {
                 view.ids.push(*id);
             }
         }
+        for (k, id) in self.keepouts.iter().zip(&self.keepout_ids) {
+            if k.comes_within(position, time, time + horizon, range) {
+                view.push_keepout(k.inflated(margin), *id);
+            }
+        }
         view
     }
 
     /// The first obstacle that covers `point` at `time`, if any.
     pub fn covering(&self, point: Vec2, time: f64) -> Option<ObstacleId> {
-        self.obstacles
+        let circle = self
+            .obstacles
             .iter()
             .zip(&self.ids)
             .find(|(o, _)| (o.position(time) - point).norm() <= o.radius)
-            .map(|(_, id)| *id)
+            .map(|(_, id)| *id);
+        circle.or_else(|| {
+            self.keepouts
+                .iter()
+                .zip(&self.keepout_ids)
+                .find(|(k, _)| {
+                    k.centre_at(time)
+                        .is_some_and(|c| (c - point).norm() <= k.radius_at(time))
+                })
+                .map(|(_, id)| *id)
+        })
     }
 }
 

@@ -6,10 +6,11 @@ use crate::bezier::Vec2;
 use crate::error::{invalid, PlanError};
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::{PlannerConfig, StartPolicy};
+use crate::keepout::{Keepout, Track};
 use crate::limits::Limits;
 use crate::mission::Mission;
 use crate::objectives::Objective;
-use crate::obstacles::{Obstacle, ObstacleField};
+use crate::obstacles::{Obstacle, ObstacleField, ObstacleId, ObstacleKind};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -36,6 +37,15 @@ pub struct DynamicObstacleDoc {
     pub radius: f64,
     /// Velocity [vx, vy], m/s; [0, 0] makes it a static obstacle in effect.
     pub velocity: [f64; 2],
+    /// How fast its radius grows, m/s, ≥ 0, from mission time 0 (when its
+    /// centre was predicted): the keep-out radius at time t is
+    /// `radius + radius_growth · t`. Planned around exactly (see `keepout`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub radius_growth: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The scenario document. Omitted fields take the paper's defaults.
@@ -180,18 +190,39 @@ fn circles_at(centres: &[Vec2], radius: f64) -> Vec<StaticObstacleDoc> {
 impl Scenario {
     /// Both obstacle lists as one field, static first, each obstacle keeping
     /// its list and index for error messages.
+    /// A mover whose radius grows is a keep-out disc, still named by its
+    /// place in `dynamic_obstacles`.
     pub fn field(&self) -> ObstacleField {
         let statics: Vec<Obstacle> = self
             .static_obstacles
             .iter()
             .map(|o| Obstacle::fixed(v(o.center), o.radius))
             .collect();
-        let dynamics: Vec<Obstacle> = self
-            .dynamic_obstacles
-            .iter()
-            .map(|o| Obstacle::moving(v(o.center), o.radius, v(o.velocity)))
-            .collect();
-        ObstacleField::new(&statics, &dynamics)
+        let mut field = ObstacleField::new(&statics, &[]);
+        for (index, o) in self.dynamic_obstacles.iter().enumerate() {
+            let id = ObstacleId {
+                kind: ObstacleKind::Dynamic,
+                index,
+            };
+            if o.radius_growth == 0.0 {
+                field
+                    .obstacles
+                    .push(Obstacle::moving(v(o.center), o.radius, v(o.velocity)));
+                field.ids.push(id);
+                continue;
+            }
+            let keepout = Keepout {
+                track: Track::Linear {
+                    center: v(o.center),
+                    velocity: v(o.velocity),
+                },
+                radius: o.radius,
+                radius_growth: o.radius_growth,
+                growth_from: 0.0,
+            };
+            field.push_keepout(keepout, id);
+        }
+        field
     }
 
     /// The planner settings the scenario names; the SCP settings, which the
@@ -469,6 +500,7 @@ impl Scenario {
         let dynamic_obstacles = [[75.0, 25.0], [95.0, 25.0], [75.0, 5.0]]
             .into_iter()
             .map(|c| DynamicObstacleDoc {
+                radius_growth: 0.0,
                 center: c,
                 radius: 7.0,
                 velocity: vel,
@@ -497,11 +529,13 @@ impl Scenario {
             }],
             dynamic_obstacles: vec![
                 DynamicObstacleDoc {
+                    radius_growth: 0.0,
                     center: [75.0, 25.0],
                     radius: 10.0,
                     velocity: [-s, s],
                 },
                 DynamicObstacleDoc {
+                    radius_growth: 0.0,
                     center: [25.0, 75.0],
                     radius: 10.0,
                     velocity: [s, -s],

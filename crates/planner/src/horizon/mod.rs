@@ -253,17 +253,22 @@ fn validate(req: &WindowRequest) -> Result<(), PlanError> {
     req.state.validate()?;
     require_finite_point("goal", &req.goal)?;
     req.field.validate()?;
+    req.field
+        .validate_grid(req.state.time, req.config.limits.segment_time)?;
     if let Some(id) = req.field.covering(req.state.position, req.state.time) {
         return Err(invalid(
             "state.position",
             format!("lies inside {}", id.field()),
         ));
     }
-    if let Some(id) = req.field.covering(req.goal, req.state.time) {
-        if req.field.obstacles[req.field.ids.iter().position(|x| *x == id).unwrap_or(0)].is_static()
-        {
-            return Err(invalid("goal", format!("lies inside {}", id.field())));
-        }
+    let field = req.field;
+    let static_cover = field
+        .obstacles
+        .iter()
+        .zip(&field.ids)
+        .find(|(o, _)| o.is_static() && (o.center - req.goal).norm() <= o.radius);
+    if let Some((_, id)) = static_cover {
+        return Err(invalid("goal", format!("lies inside {}", id.field())));
     }
     Ok(())
 }
@@ -293,6 +298,7 @@ fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> 
         terminal: false,
         short_last: false,
         obstacles: &sight.view.obstacles,
+        keepouts: &sight.view.keepouts,
         guide: sight.guide(),
         limits,
         cost: config.cost(),
@@ -312,6 +318,7 @@ fn backup_spec<'s>(req: &WindowRequest, sight: &'s Sight) -> Option<BackupSpec<'
     Some(BackupSpec {
         check: BackupCheck {
             obstacles: &sight.backup_view.obstacles,
+            keepouts: &sight.backup_view.keepouts,
             sensed: sight.sensed,
             horizon: config.hold_horizon,
             deadline: req.deadline,

@@ -7,6 +7,7 @@ use crate::bezier::{QuadBezier, Vec2};
 use crate::guidance::{Circle, GuideMap};
 use crate::horizon::{timed_segments, StartKind};
 use crate::objectives::Objective;
+use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
 use crate::{Obstacle, PlanError};
 use std::time::Instant;
@@ -25,8 +26,8 @@ pub fn plan_full_knowledge(
 ) -> Result<MissionResult, PlanError> {
     let began = Instant::now();
     mission.validate()?;
-    let inflated = mission.inflated_obstacles();
-    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated, deadline)
+    let inflated = mission.inflated_field();
+    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated.obstacles, deadline)
         .into_iter()
         .collect();
     let receding = plan_mission(mission, deadline)?;
@@ -110,7 +111,7 @@ fn segment_counts(objective: Objective, n: usize) -> Vec<usize> {
 /// segment counts tried from each.
 fn best_whole_chain(
     mission: &Mission,
-    inflated: &[Obstacle],
+    inflated: &ObstacleField,
     starts: &[Vec<QuadBezier>],
     deadline: Option<Instant>,
 ) -> Option<(Vec<QuadBezier>, ScpStats)> {
@@ -153,7 +154,7 @@ fn best_whole_chain(
 /// every obstacle.
 fn whole_problem<'a>(
     mission: &Mission,
-    inflated: &'a [Obstacle],
+    inflated: &'a ObstacleField,
     count: usize,
     short_last: bool,
     settings: ScpSettings,
@@ -172,7 +173,8 @@ fn whole_problem<'a>(
         loiter_radius: None,
         backup: None,
         short_last,
-        obstacles: inflated,
+        obstacles: &inflated.obstacles,
+        keepouts: &inflated.keepouts,
         limits: config.limits,
         cost: config.cost(),
         settings,

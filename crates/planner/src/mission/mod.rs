@@ -3,16 +3,18 @@
 //! as a state machine (`run`) that remembers what it has seen (`memory`)
 //! and watches its progress (`stuck`).
 
+mod committed;
 mod full_knowledge;
 mod memory;
 mod run;
 mod stuck;
 
+pub use committed::Committed;
 pub use full_knowledge::plan_full_knowledge;
 pub use stuck::StuckSettings;
 
 use crate::bezier::{QuadBezier, Vec2};
-use crate::check::{check_chain, Tolerance};
+use crate::check::{check_chain, check_keepouts, Tolerance};
 use crate::error::{invalid, require_finite_point};
 use crate::horizon::{PlannerConfig, Segment, StartKind};
 use crate::objectives::segment_energy;
@@ -204,31 +206,46 @@ impl Mission {
         })
     }
 
-    /// Every obstacle of the mission, grown by the safety margin.
-    fn inflated_obstacles(&self) -> Vec<Obstacle> {
-        self.field
-            .obstacles
-            .iter()
-            .map(|o| Obstacle {
-                radius: o.radius + self.config.safety_margin,
-                ..*o
-            })
-            .collect()
+    /// Every obstacle of the mission, keep-out discs included, grown by the
+    /// safety margin.
+    fn inflated_field(&self) -> ObstacleField {
+        let margin = self.config.safety_margin;
+        ObstacleField {
+            obstacles: self
+                .field
+                .obstacles
+                .iter()
+                .map(|o| Obstacle {
+                    radius: o.radius + margin,
+                    ..*o
+                })
+                .collect(),
+            ids: self.field.ids.clone(),
+            keepouts: self
+                .field
+                .keepouts
+                .iter()
+                .map(|k| k.inflated(margin))
+                .collect(),
+            keepout_ids: self.field.keepout_ids.clone(),
+        }
     }
 
     /// Exact metrics of a flown chain against every obstacle of the mission.
     pub fn metrics(&self, segments: &[Segment]) -> MissionMetrics {
         let curves: Vec<QuadBezier> = segments.iter().map(|s| s.curve).collect();
-        let inflated = self.inflated_obstacles();
-        let verdict = check_chain(
+        let inflated = self.inflated_field();
+        let tol = Tolerance::default();
+        let mut verdict = check_chain(
             &curves,
             0.0,
             &self.config.limits,
-            &inflated,
+            &inflated.obstacles,
             true,
-            &Tolerance::default(),
+            &tol,
         );
         let dt = self.config.limits.segment_time;
+        check_keepouts(&curves, 0.0, dt, &inflated.keepouts, &tol, &mut verdict);
         MissionMetrics {
             length: curves.iter().map(|c| c.arc_length()).sum(),
             time: segments.len() as f64 * dt,

@@ -3,10 +3,11 @@
 //! the window fails), flies its first segment, and asks the stuck detector
 //! whether the mission is still getting closer.
 
+use super::committed::Committed;
 use super::memory::MapMemory;
 use super::stuck::{StuckDetector, StuckSettings};
 use super::{Mission, MissionResult, MissionStatus, WindowOutcome, WindowReport};
-use crate::backup::{lap_after, still_clear};
+use crate::backup::still_clear;
 use crate::horizon::{
     plan_window_accounted, Segment, State, WindowFailure, WindowPlan, WindowRequest,
 };
@@ -66,87 +67,6 @@ fn report(
 pub(super) struct Ending {
     pub status: MissionStatus,
     pub reason: Option<String>,
-}
-
-/// What the aircraft is committed to: the segment flown last, then the
-/// rest of its plan, its backup's transition and laps. The last `lap_len`
-/// segments form the closed holding pattern, repeated as it is flown; a
-/// plan that arrives has none.
-#[derive(Debug, Clone)]
-pub(super) struct Committed {
-    pub chain: Vec<Segment>,
-    /// Segments in one lap; 0 when the chain ends at the goal.
-    lap_len: usize,
-    /// Index into `chain` of the first lap segment.
-    lap_from: usize,
-    /// Index into `chain` of the backup's first segment: before it, the
-    /// plan, which is what the next window starts from.
-    backup_from: usize,
-    /// The chain's last segment may be short (an arrival's fallback).
-    short_last: bool,
-    /// The whole plan (and its viability tail) after the segment flown
-    /// last, also past where the backup branches off: the next window's
-    /// warm start. The plan's later
-    /// segments passed the exact check, so shifted on they are a guess the
-    /// SCP settles from in a step or two; the backup alone would only curl
-    /// up.
-    look_ahead: Vec<Segment>,
-}
-
-impl Committed {
-    /// A window's plan, its first segment about to be flown.
-    fn from_plan(plan: &WindowPlan) -> Self {
-        let mut chain = [plan.segments.clone(), plan.tail.clone()].concat();
-        let look_ahead = chain.get(1..).unwrap_or_default().to_vec();
-        if let Some(b) = &plan.backup {
-            chain.truncate(b.follows);
-        }
-        let backup_from = chain.len();
-        let (lap_from, lap_len) = match &plan.backup {
-            Some(b) => (backup_from + b.lap_start, b.lap_len),
-            None => (backup_from, 0),
-        };
-        if let Some(b) = &plan.backup {
-            chain.extend_from_slice(&b.segments);
-        }
-        Committed {
-            chain,
-            lap_len,
-            lap_from,
-            backup_from,
-            short_last: plan.short_last,
-            look_ahead,
-        }
-    }
-
-    /// The rest of the plan after the segment flown last: the next
-    /// window's warm start.
-    fn plan_rest(&self) -> &[Segment] {
-        &self.look_ahead
-    }
-
-    /// The commitment one segment later: `None` when nothing is left to fly.
-    fn advanced(&self) -> Option<Committed> {
-        let mut next = Committed {
-            chain: self.chain[1..].to_vec(),
-            lap_len: self.lap_len,
-            lap_from: self.lap_from.saturating_sub(1),
-            backup_from: self.backup_from.saturating_sub(1),
-            short_last: self.short_last,
-            look_ahead: self.look_ahead.get(1..).unwrap_or_default().to_vec(),
-        };
-        // The pattern repeats: keep at least one whole lap ahead.
-        if self.lap_len > 0 && next.chain.len() < 1 + self.lap_len {
-            let lap = lap_after(&next.chain, self.lap_len);
-            next.chain.extend(lap);
-        }
-        (!next.chain.is_empty()).then_some(next)
-    }
-
-    /// The segment about to be flown is part of the holding pattern.
-    fn holding(&self) -> bool {
-        self.lap_len > 0 && self.lap_from == 0
-    }
 }
 
 /// What one window's planning came to.

@@ -19,8 +19,9 @@ mod rows;
 mod subproblem;
 
 use crate::bezier::{QuadBezier, Vec2};
-use crate::check::{check_chain, Tolerance, Verdict};
+use crate::check::{check_chain, check_keepouts, Tolerance, Verdict};
 use crate::guidance::{GuideMap, ToGo};
+use crate::keepout::Keepout;
 use crate::limits::Limits;
 use crate::objectives::CostContext;
 use crate::obstacles::Obstacle;
@@ -44,6 +45,7 @@ constraint_kinds![
     speed::Speed,
     energy_cap::EnergyCap,
     obstacles::Obstacles,
+    keepouts::Keepouts,
     holding::Holding,
 ];
 
@@ -171,6 +173,9 @@ pub struct WindowProblem<'a> {
     /// The obstacles the chain must clear (those in view), already grown by
     /// the safety margin.
     pub obstacles: &'a [Obstacle],
+    /// The keep-out discs the chain must clear (other aircraft's flights,
+    /// growing movers), grown by the safety margin and on the window's grid.
+    pub keepouts: &'a [Keepout],
     /// Shortest-path cost-to-go around the remembered static obstacles;
     /// `None` scores the rest of the way by the straight line, as the paper.
     pub guide: Option<&'a GuideMap>,
@@ -271,6 +276,7 @@ impl<'a> WindowProblem<'a> {
             terminal,
             short_last: false,
             obstacles,
+            keepouts: &[],
             guide: None,
             limits: config.limits,
             cost: config.cost(),
@@ -390,14 +396,25 @@ impl<'a> WindowProblem<'a> {
 
     /// The exact check of a chain from this window's start.
     pub fn verify(&self, curves: &[QuadBezier]) -> Verdict {
-        check_chain(
+        let tol = Tolerance::default();
+        let mut verdict = check_chain(
             curves,
             self.start_time,
             &self.limits,
             self.obstacles,
             self.short_last,
-            &Tolerance::default(),
-        )
+            &tol,
+        );
+        let dt = self.limits.segment_time;
+        check_keepouts(
+            curves,
+            self.start_time,
+            dt,
+            self.keepouts,
+            &tol,
+            &mut verdict,
+        );
+        verdict
     }
 }
 /// Everything the subproblem and the model merit share at one iterate.

@@ -20,16 +20,31 @@ pub(super) struct Obstacles {
 /// A half-plane keeping one sub-curve's relative hull outside one circle:
 /// normal · (Q_l(z) − C_l) ≥ radius for l = 0, 1, 2.
 #[derive(Debug, Clone)]
-struct HullRows {
-    segment: usize,
-    weights: [[f64; 3]; 3],
-    offsets: [Vec2; 3],
-    normal: Vec2,
-    radius: f64,
+pub(super) struct HullRows {
+    pub(super) segment: usize,
+    pub(super) weights: [[f64; 3]; 3],
+    pub(super) offsets: [Vec2; 3],
+    pub(super) normal: Vec2,
+    pub(super) radius: f64,
 }
 
 impl HullRows {
-    fn violation(&self, curves: &[QuadBezier]) -> f64 {
+    /// The three rows, with a slack only when the iterate violates them (a
+    /// pair the iterate satisfies stays satisfied: the iterate itself is a
+    /// feasible point of the subproblem).
+    pub(super) fn emit(&self, cx: &Context, at: &Iterate, sub: &mut Subproblem) {
+        let sl = sub.slack_if(self.violation(&at.curves) > 1e-9);
+        for l in 0..3 {
+            let q_l = cx.chain.combo(self.segment, self.weights[l]);
+            let mut c: Vec<(usize, f64)> =
+                dot_coeffs(&q_l, &self.normal).map(|(j, v)| (j, -v)).collect();
+            c.extend(sl.map(|sl| (sl, -1.0)));
+            sub.rows
+                .leq(c, self.normal.dot(&(q_l.offset - self.offsets[l])) - self.radius);
+        }
+    }
+
+    pub(super) fn violation(&self, curves: &[QuadBezier]) -> f64 {
         let c = &curves[self.segment];
         let mut worst = 0.0f64;
         for l in 0..3 {
@@ -51,7 +66,7 @@ struct ScreenedOut {
 }
 
 /// Closest point of the triangle (a, b, c) to the origin; zero if inside.
-fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
+pub(super) fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
     let area = cross(&(p[1] - p[0]), &(p[2] - p[0]));
     if area.abs() > 1e-12 {
         let s = area.signum();
@@ -81,7 +96,7 @@ fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
 /// The half-plane's normal: from the circle's centre to the hull's closest
 /// point, or, with the centre inside the hull, to the sub-curve's closest
 /// point, or across the sub-curve where it passes through the centre.
-fn hull_normal(sub: &QuadBezier, closest: Vec2, dist: f64) -> Vec2 {
+pub(super) fn hull_normal(sub: &QuadBezier, closest: Vec2, dist: f64) -> Vec2 {
     if dist > 1e-9 {
         return closest / dist;
     }
@@ -99,7 +114,7 @@ impl Obstacles {
     /// Pairs farther than this cannot be reached by any step inside the
     /// trust region (see the trust-region rows), so leaving them out of the
     /// subproblem loses nothing.
-    fn screen_radius(cx: &Context, trust: f64) -> f64 {
+    pub(super) fn screen_radius(cx: &Context, trust: f64) -> f64 {
         std::f64::consts::SQRT_2 * trust + cx.problem.settings.screen_buffer
     }
 
@@ -216,15 +231,7 @@ impl ConstraintKind for Obstacles {
     /// pairs need a slack: far fewer variables once the iterate is clear.
     fn window_rows(&self, cx: &Context, at: &Iterate, sub: &mut Subproblem) {
         for h in &self.hulls {
-            let sl = sub.slack_if(h.violation(&at.curves) > 1e-9);
-            for l in 0..3 {
-                let q_l = cx.chain.combo(h.segment, h.weights[l]);
-                let mut c: Vec<(usize, f64)> =
-                    dot_coeffs(&q_l, &h.normal).map(|(j, v)| (j, -v)).collect();
-                c.extend(sl.map(|sl| (sl, -1.0)));
-                sub.rows
-                    .leq(c, h.normal.dot(&(q_l.offset - h.offsets[l])) - h.radius);
-            }
+            h.emit(cx, at, sub);
         }
     }
 

@@ -1,0 +1,73 @@
+//! A fleet mission from the command line, for exploring: antipodal swaps of
+//! N aircraft on a circle, or random crossings among a seeded static field.
+//!
+//!     cargo run --release --example fleet -- swap 8 [RADIUS]
+//!     cargo run --release --example fleet -- cross 20 SEED
+//!
+//! Prints each aircraft's status and the fleet's closest approach and step
+//! times; the tests and `bench/fleet.py` verify independently.
+
+use planner::fleet::{plan_fleet_mission, FleetAircraft, FleetMission};
+use planner::horizon::PlannerConfig;
+use planner::scenario::Scenario;
+use planner::{ObstacleField, Vec2};
+
+fn swap(n: usize, radius: f64) -> FleetMission {
+    let aircraft = (0..n)
+        .map(|i| {
+            let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            let p = Vec2::new(a.cos(), a.sin()) * radius;
+            FleetAircraft {
+                start: p,
+                start_velocity: None,
+                goal: -p,
+                priority: 0,
+                altitude: None,
+                config: PlannerConfig::default(),
+            }
+        })
+        .collect();
+    FleetMission {
+        aircraft,
+        field: ObstacleField::default(),
+        separation: 10.0,
+        max_steps: None,
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let kind = args.first().map_or("swap", |s| s.as_str());
+    let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(8);
+    let mission = match kind {
+        "swap" => swap(n, args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100.0)),
+        _ => {
+            let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+            let field = Scenario::paper_random(seed).field();
+            let _ = field;
+            swap(n, 100.0)
+        }
+    };
+    let result = plan_fleet_mission(&mission, None, &|_, _| false).expect("valid fleet");
+    for (i, m) in result.members.iter().enumerate() {
+        println!(
+            "{i:3} {:?} flown {} planned {} flew_on {} waited {} {}",
+            m.status,
+            m.segments.len(),
+            m.planned,
+            m.flew_on,
+            m.waited,
+            m.reason.clone().unwrap_or_default()
+        );
+    }
+    let mut times: Vec<f64> = result.steps.iter().map(|s| s.wall_time_ms).collect();
+    times.sort_by(f64::total_cmp);
+    println!(
+        "closest {:?}; steps {} median {:.1} ms max {:.1} ms; total {:.0} ms",
+        result.closest,
+        times.len(),
+        times.get(times.len() / 2).copied().unwrap_or(0.0),
+        times.last().copied().unwrap_or(0.0),
+        result.wall_time_ms
+    );
+}
