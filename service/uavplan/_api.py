@@ -54,11 +54,13 @@ class StaticObstacle:
 
 @dataclass(frozen=True)
 class DynamicObstacle:
-    """A circle moving at constant velocity (m/s); ``center`` is at time 0."""
+    """A circle moving at constant velocity (m/s); ``center`` is at time 0. Its keep-out radius
+    grows by ``radius_growth`` m/s from time 0 (the uncertainty of a prediction)."""
 
     center: tuple[float, float]
     radius: float
     velocity: tuple[float, float]
+    radius_growth: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -215,3 +217,32 @@ def plan_full_knowledge(
 ) -> MissionResult:
     """Optimise the whole mission at once with every obstacle known."""
     return (planner or _DEFAULT_PLANNER).plan_mission(_scenario(scenario), True, time_budget_ms)
+
+
+def plan_fleet_window(request: Mapping[str, Any], *, planner: Planner | None = None) -> dict[str, Any]:
+    """Plan one window for every aircraft of a fleet, each kept ``separation`` metres from the
+    others' plans and backups at every instant (the ``POST /fleet/plan`` document in and out).
+
+    ``request["aircraft"]`` lists each aircraft's ``id``, ``state``, ``goal`` and optional
+    ``priority`` (higher is planned first), ``altitude`` band [lower, upper] (pairs whose bands do
+    not overlap are not deconflicted), ``objective`` and ``previous`` (its entry of the previous
+    answer, as returned). The rest is a window request's shared fields; ``aircraft_model`` is what
+    a single window calls ``aircraft``. Each aircraft's answer says whether it ``planned``,
+    ``flew_on`` along its previous commitment, is ``waiting`` to depart, or has ``no_safe_plan``.
+    Raises ``InvalidInputError`` naming the bad field.
+    """
+    return (planner or _DEFAULT_PLANNER).plan_fleet_window(request)
+
+
+def plan_fleet_mission(
+    mission: Mapping[str, Any], *, time_budget_ms: float | None = None, planner: Planner | None = None
+) -> dict[str, Any]:
+    """Fly a fleet mission: one fleet window per step until every aircraft has arrived or ended
+    (the ``POST /fleet/missions`` document in and out). ``mission["aircraft"]`` lists each
+    aircraft's ``id``, ``start``, ``goal`` and optional ``start_velocity``, ``priority``,
+    ``altitude`` and ``objective``; the rest is a scenario document's shared fields plus
+    ``separation`` (m, default 10). The answer gives each aircraft's ``status``, ``reason``,
+    ``segments``, ``backup`` and ``metrics``, and the fleet's ``min_separation``, ``closest``
+    pair and per-step statistics.
+    """
+    return (planner or _DEFAULT_PLANNER).plan_fleet_mission(mission, time_budget_ms)

@@ -35,6 +35,12 @@ pub fn parse<T: for<'de> Deserialize<'de>>(json: &str) -> Result<T, PlanError> {
     serde_path_to_error::deserialize(de).map_err(|e| at_path(&e))
 }
 
+/// Parses a document already read into a value tree, naming the path of
+/// the offending field.
+pub fn parse_value<T: for<'de> Deserialize<'de>>(value: serde_json::Value) -> Result<T, PlanError> {
+    serde_path_to_error::deserialize(value).map_err(|e| at_path(&e))
+}
+
 /// A deserialisation error as an invalid input naming the offending field
 /// by its path (`limits.min_length`, `static_obstacles[3].radius`), or
 /// `body` when the document itself is wrong.
@@ -372,7 +378,7 @@ fn docs(segments: &[Segment]) -> Vec<SegmentDoc> {
     segments.iter().map(SegmentDoc::from_segment).collect()
 }
 
-fn deadline(ms: Option<f64>) -> Result<Option<Instant>, PlanError> {
+pub(crate) fn deadline(ms: Option<f64>) -> Result<Option<Instant>, PlanError> {
     match ms {
         None => Ok(None),
         Some(ms) if ms.is_finite() && ms > 0.0 => {
@@ -386,7 +392,7 @@ fn deadline(ms: Option<f64>) -> Result<Option<Instant>, PlanError> {
 }
 
 /// The config a window request document names.
-fn window_config(doc: &WindowRequestDoc) -> PlannerConfig {
+pub(crate) fn window_config(doc: &WindowRequestDoc) -> PlannerConfig {
     PlannerConfig {
         limits: doc.limits,
         aircraft: doc.aircraft,
@@ -599,6 +605,21 @@ pub struct MetricsDoc {
     pub segments: usize,
 }
 
+impl MetricsDoc {
+    /// The document of a flown path's measures.
+    pub fn from_metrics(m: &crate::mission::MissionMetrics) -> Self {
+        MetricsDoc {
+            length: m.length,
+            time: m.time,
+            energy: m.energy,
+            min_clearance: m.min_clearance,
+            min_speed: m.min_speed,
+            max_speed: m.max_speed,
+            segments: m.segments,
+        }
+    }
+}
+
 /// How a mission was planned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -671,15 +692,7 @@ impl MissionResponseDoc {
                     reason: w.reason.clone(),
                 })
                 .collect(),
-            metrics: MetricsDoc {
-                length: r.metrics.length,
-                time: r.metrics.time,
-                energy: r.metrics.energy,
-                min_clearance: r.metrics.min_clearance,
-                min_speed: r.metrics.min_speed,
-                max_speed: r.metrics.max_speed,
-                segments: r.metrics.segments,
-            },
+            metrics: MetricsDoc::from_metrics(&r.metrics),
             wall_time_ms: r.wall_time_ms,
         }
     }

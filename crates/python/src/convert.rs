@@ -34,6 +34,12 @@ pub fn document<T: for<'de> Deserialize<'de>>(value: &Bound<'_, PyAny>) -> PyRes
     serde_path_to_error::deserialize(tree).map_err(|e| errors::to_py(py, api::at_path(&e)))
 }
 
+/// A Python value as the value tree the documents read, for documents
+/// that the core splits before parsing (the fleet's).
+pub fn tree(value: &Bound<'_, PyAny>) -> PyResult<Value> {
+    to_value(value, "", 0).map_err(|e| errors::to_py(value.py(), e))
+}
+
 /// The field name of `path` for an error ("body" at the top).
 fn field_of(path: &str) -> String {
     if path.is_empty() {

@@ -9,6 +9,7 @@ mod errors;
 mod results;
 
 use planner::api::{self, MissionMode, WindowRequestDoc};
+use planner::fleet::doc as fleet;
 use planner::guidance::GuideCache;
 use planner::scenario::Scenario;
 use planner::PlanError;
@@ -89,6 +90,33 @@ impl Planner {
         };
         let response = guarded(py, move || api::run_mission(&doc, mode, time_budget_ms))?;
         MissionResult::into_py(py, response)
+    }
+
+    /// Plans one fleet window from a request in the ``POST /fleet/plan``
+    /// document's shape; answers with that route's document, as a dict.
+    fn plan_fleet_window<'py>(
+        &self,
+        py: Python<'py>,
+        request: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let tree = convert::tree(request)?;
+        let guides = &self.guides;
+        let answer = guarded(py, move || fleet::run_fleet_window(tree, guides))?;
+        convert::to_python(py, &answer)
+    }
+
+    /// Flies a fleet mission from a document in the ``POST /fleet/missions``
+    /// shape; answers with that route's document, as a dict.
+    #[pyo3(signature = (mission, time_budget_ms=None))]
+    fn plan_fleet_mission<'py>(
+        &self,
+        py: Python<'py>,
+        mission: &Bound<'py, PyAny>,
+        time_budget_ms: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let tree = convert::tree(mission)?;
+        let answer = guarded(py, move || fleet::run_fleet_mission(tree, time_budget_ms))?;
+        convert::to_python(py, &answer)
     }
 
     /// How many guides the cache holds now (at most ``guide_cache_maps``).

@@ -34,6 +34,7 @@
 //! before it is flown on. At the first step no aircraft has a commitment,
 //! and the statement holds for the ones that depart.
 
+pub mod doc;
 mod mission;
 
 pub use mission::{
