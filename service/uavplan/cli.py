@@ -47,12 +47,18 @@ def _load(path: str | None) -> dict[str, Any]:
 
 
 def _validate(doc: dict[str, Any]) -> dict[str, Any]:
-    from pydantic import ValidationError
-
     from uavplan.service.schemas import Scenario
 
+    return _validated(doc, Scenario.model_validate, lambda m: m.scenario_doc())
+
+
+def _validated(doc: dict[str, Any], parse: Any, core: Any) -> dict[str, Any]:
+    """``core(parse(doc))``, a pydantic error as an ``_Invalid`` naming the field."""
+    from pydantic import ValidationError
+
     try:
-        return Scenario.model_validate(doc).scenario_doc()
+        result: dict[str, Any] = core(parse(doc))
+        return result
     except ValidationError as e:
         err = e.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or "scenario"
@@ -142,6 +148,51 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_OK if result.get("reached_goal") else EXIT_NOT_REACHED
 
 
+def fleet_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
+    """The summary table of a fleet mission's answer."""
+    statuses: dict[str, int] = {}
+    for a in result["aircraft"]:
+        statuses[a["status"]] = statuses.get(a["status"], 0) + 1
+    steps = [s["wall_time_ms"] for s in result["steps"]]
+    closest = result.get("closest")
+    rows = [
+        ("aircraft", str(len(result["aircraft"]))),
+        ("status", ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))),
+        ("separation", f"{result['separation']:g} m"),
+        (
+            "min separation",
+            "n/a"
+            if closest is None
+            else f"{closest['distance']:.3f} m ({closest['pair'][0]} and {closest['pair'][1]} "
+            f"at t = {closest['time']:.2f} s)",
+        ),
+        ("steps", str(len(steps))),
+    ]
+    if steps:
+        rows.append(("step time", f"median {_pct(steps, 50):.1f} ms, max {max(steps):.1f} ms"))
+    return rows
+
+
+def cmd_fleet(args: argparse.Namespace) -> int:
+    import uavplan
+    from uavplan.service.schemas import FleetMissionRequest
+
+    try:
+        doc = _validated(_load(args.file), FleetMissionRequest.model_validate, lambda m: m.core_doc())
+        result = uavplan.plan_fleet_mission(doc, time_budget_ms=args.time_budget_ms)
+    except (_Invalid, uavplan.InvalidInputError) as e:
+        print(f"uavplan fleet: invalid input: {e.field}: {e.reason}", file=sys.stderr)
+        return EXIT_INVALID
+    except uavplan.PlanningError as e:
+        print(f"uavplan fleet: no plan: {e.reason}", file=sys.stderr)
+        return EXIT_NOT_REACHED
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
+    _print_table(fleet_rows(result), sys.stdout)
+    arrived = all(a["status"] == "reached_goal" for a in result["aircraft"])
+    return EXIT_OK if arrived else EXIT_NOT_REACHED
+
+
 def cmd_scenario(args: argparse.Namespace) -> int:
     import uavplan
     from uavplan import scenarios
@@ -212,6 +263,12 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--time-budget-ms", type=_positive, default=None, help="wall-clock budget of the mission")
     pl.add_argument("--plot", default=None, help="also draw the mission to this image (needs the viz extra)")
     pl.set_defaults(func=cmd_plan)
+
+    fl = sub.add_parser("fleet", help="fly a fleet mission from a fleet document and print a summary")
+    fl.add_argument("file", help="fleet mission JSON ('-' = stdin)")
+    fl.add_argument("--out", default=None, help="write the full result JSON here")
+    fl.add_argument("--time-budget-ms", type=_positive, default=None, help="wall-clock budget of the mission")
+    fl.set_defaults(func=cmd_fleet)
 
     sc = sub.add_parser("scenario", help="write a scenario document")
     sc.add_argument("--seed", type=int, default=1)

@@ -752,6 +752,10 @@ pub struct DefaultsDoc {
     /// (D/η)_opt at `optimal_speed`, J/m: what the energy objective charges
     /// per metre of cost-to-go.
     pub optimal_energy_per_metre: f64,
+    /// What a fleet's `separation` is when omitted, m.
+    pub separation: f64,
+    /// The most aircraft a fleet document may hold.
+    pub max_fleet: usize,
     /// The bound of every numeric setting, as validation applies it.
     pub bounds: Vec<crate::bounds::Bound>,
     /// The window request with every field at its default: the field list
@@ -782,6 +786,8 @@ pub fn defaults() -> DefaultsDoc {
         hold_horizon: c.hold_horizon,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
+        separation: crate::fleet::DEFAULT_SEPARATION,
+        max_fleet: crate::fleet::doc::MAX_FLEET,
         bounds: crate::bounds::ALL.to_vec(),
         window_request: WindowRequestDoc::default(),
         scenario: Scenario::default(),

@@ -549,6 +549,57 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except PlanningError as e:
             raise unavailable(e) from None
 
+    def fleet_steps(req: schemas.FleetMissionRequest) -> dict[str, int]:
+        """A fleet mission's ``max_steps`` within ``max_mission_windows``, or a 422 naming it."""
+        cap = settings.max_mission_windows
+        if req.max_steps is not None and req.max_steps > cap:
+            raise ApiError(422, "max_steps", f"{req.max_steps} steps requested; at most {cap} are served")
+        return {"max_steps": req.max_steps or cap}
+
+    @app.post(
+        "/fleet/plan",
+        response_model=None,
+        responses={200: {"model": schemas.FleetPlanResponse}, **common},
+        dependencies=auth,
+        summary="Plan one window for every aircraft of a fleet, deconflicted",
+    )
+    async def fleet_plan(request: Request, req: schemas.FleetPlanRequest) -> JSONResponse:
+        over_cap(req.obstacle_count())
+        doc = req.core_doc()
+        budget = settings.plan_budget(req.time_budget_ms)
+
+        def job(ms: float) -> JSONResponse:
+            return PlanJSONResponse(uavplan.plan_fleet_window({**doc, "time_budget_ms": ms}, planner=planner))
+
+        try:
+            return timed(request, await solve("fleet_window", request, budget, job))
+        except InvalidInputError as e:
+            raise invalid(e) from None
+        except PlanningError as e:
+            raise unavailable(e) from None
+
+    @app.post(
+        "/fleet/missions",
+        response_model=None,
+        responses={200: {"model": schemas.FleetMissionResponse}, **common},
+        dependencies=auth,
+        summary="Fly a fleet mission: one deconflicted fleet window per step",
+    )
+    async def fleet_missions(request: Request, req: schemas.FleetMissionRequest) -> JSONResponse:
+        over_cap(req.obstacle_count())
+        doc = {**req.core_doc(), **fleet_steps(req)}
+        budget = settings.mission_budget(req.time_budget_ms)
+
+        def job(ms: float) -> JSONResponse:
+            return PlanJSONResponse(uavplan.plan_fleet_mission(doc, time_budget_ms=ms, planner=planner))
+
+        try:
+            return timed(request, await solve("fleet_mission", request, budget, job))
+        except InvalidInputError as e:
+            raise invalid(e) from None
+        except PlanningError as e:
+            raise unavailable(e) from None
+
     # Public, like the viewer page that loads it before any key is typed: it plans nothing.
     # A plain function, so FastAPI runs it in a worker thread (a dense field takes milliseconds).
     @app.get(

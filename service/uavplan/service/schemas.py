@@ -110,6 +110,11 @@ class DynamicObstacle(Strict):
     center: Point = Field(description="centre at mission time 0, metres")
     radius: PositiveLength
     velocity: Velocity
+    radius_growth: NonNegLength = Field(
+        default=0.0,
+        description="m/s: the keep-out radius at mission time t is radius + radius_growth * t "
+        "(the uncertainty of a prediction), planned around exactly",
+    )
 
 
 class Limits(Strict):
@@ -351,6 +356,121 @@ class MissionRequest(Scenario):
         return v
 
 
+# --- fleets ----------------------------------------------------------------------
+
+MAX_FLEET: int = int(DEFAULTS["max_fleet"])
+AircraftId = Annotated[str, Field(min_length=1, max_length=64)]
+Priority = Annotated[int, Field(strict=True, ge=-(2**31), le=2**31 - 1), BeforeValidator(_whole_number)]
+AltitudeBand = Annotated[
+    tuple[Coord, Coord],
+    Field(description="[lower, upper], metres; bands that do not overlap are not deconflicted"),
+]
+
+
+def _band_ordered(v: tuple[float, float] | None) -> tuple[float, float] | None:
+    if v is not None and v[0] > v[1]:
+        raise ValueError(f"lower ({v[0]}) must not exceed upper ({v[1]})")
+    return v
+
+
+def _unique_ids(members: list[Any]) -> list[Any]:
+    seen: dict[str, int] = {}
+    for i, m in enumerate(members):
+        if m.id in seen:
+            raise ValueError(
+                f'aircraft[{i}].id "{m.id}" is already aircraft[{seen[m.id]}]\'s; ids must be unique'
+            )
+        seen[m.id] = i
+    return members
+
+
+class FleetPrevious(BaseModel):
+    """An aircraft's entry of the previous fleet answer, sent back as it came: only ``segments``,
+    ``backup``, ``backup_lap``, ``look_ahead`` and ``short_last_segment`` are read."""
+
+    model_config = ConfigDict(extra="allow")
+    segments: list[WarmSegment] = Field(min_length=1, max_length=MAX_SEGMENTS + MAX_VIABILITY_TAIL)
+    backup: list[WarmSegment] = Field(default_factory=list, max_length=MAX_BACKUP_SEGMENTS)
+    backup_lap: Count = Field(default=0, ge=0, le=MAX_BACKUP_SEGMENTS)
+    look_ahead: list[WarmSegment] = Field(default_factory=list, max_length=MAX_SEGMENTS + MAX_VIABILITY_TAIL)
+    short_last_segment: StrictBool = False
+
+
+class FleetWindowAircraft(Strict):
+    id: AircraftId
+    state: State
+    goal: Point
+    priority: Priority = Field(default=0, description="higher is planned first (ASTM F3548)")
+    altitude: AltitudeBand | None = None
+    objective: Objective | None = Field(default=None, description="default: the fleet's objective")
+    previous: FleetPrevious | None = Field(
+        default=None, description="this aircraft's entry of the previous answer, as returned"
+    )
+
+    _ordered = field_validator("altitude")(_band_ordered)
+
+
+class FleetMissionAircraft(Strict):
+    id: AircraftId
+    start: Point
+    goal: Point
+    start_velocity: Velocity | None = None
+    priority: Priority = Field(default=0, description="higher is planned first (ASTM F3548)")
+    altitude: AltitudeBand | None = None
+    objective: Objective | None = Field(default=None, description="default: the fleet's objective")
+
+    _ordered = field_validator("altitude")(_band_ordered)
+    _moving = field_validator("start_velocity")(_nonzero)
+
+
+class FleetShared(Strict):
+    """What every aircraft of a fleet shares; ``aircraft_model`` is a single document's ``aircraft``."""
+
+    static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    separation: PositiveLength = Field(
+        default=DEFAULTS["separation"], description="m kept between any two aircraft, backups included"
+    )
+    objective: Objective = DEFAULTS["objective"]
+    limits: Limits = Field(default_factory=Limits)
+    field_of_view: PositiveLength | None = None
+    aircraft_model: Aircraft = Field(default_factory=Aircraft)
+    safety_margin: NonNegLength = DEFAULTS["safety_margin"]
+    start_policy: StartPolicy = DEFAULTS["start_policy"]
+    guidance: GuidanceMode = DEFAULTS["guidance"]
+    room_to_hold: StrictBool = DEFAULTS["room_to_hold"]
+    viability_tail: Count = Field(default=DEFAULTS["viability_tail"], ge=0, le=MAX_VIABILITY_TAIL)
+    hold_horizon: HoldHorizon = DEFAULTS["hold_horizon"]
+    time_budget_ms: BudgetMs | None = None
+
+    def obstacle_count(self) -> int:
+        return len(self.static_obstacles) + len(self.dynamic_obstacles)
+
+    def core_doc(self) -> dict[str, Any]:
+        """The core's fleet document (no service-only fields, no nulls)."""
+        return self.model_dump(exclude={"time_budget_ms"}, exclude_none=True)
+
+
+class FleetPlanRequest(FleetShared):
+    """One window for every aircraft of a fleet (``POST /fleet/plan``)."""
+
+    aircraft: list[FleetWindowAircraft] = Field(min_length=1, max_length=MAX_FLEET)
+    segments: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
+
+    _unique = field_validator("aircraft")(_unique_ids)
+
+
+class FleetMissionRequest(FleetShared):
+    """A fleet mission (``POST /fleet/missions``): one fleet window per step."""
+
+    name: Annotated[str, Field(max_length=200)] | None = None
+    aircraft: list[FleetMissionAircraft] = Field(min_length=1, max_length=MAX_FLEET)
+    segments_per_window: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
+    max_steps: Count | None = Field(default=None, ge=1, le=100_000)
+
+    _unique = field_validator("aircraft")(_unique_ids)
+
+
 # --- responses (documentation only; the core's documents pass through) -------
 
 
@@ -538,3 +658,43 @@ def mission_examples() -> dict[str, dict[str, Any]]:
             "value": _scenarios.paper_random(1),
         },
     }
+
+
+class FleetWindowAircraftOut(Open):
+    id: str
+    status: Literal["planned", "flew_on", "waiting", "no_safe_plan"]
+    reason: str | None
+    segments: list[SegmentOut] = Field(
+        description="committed, up to where the backup branches; fly the first"
+    )
+    backup: list[SegmentOut]
+    backup_lap: int
+    look_ahead: list[SegmentOut]
+    reached_goal: bool
+    order: int = Field(description="place in the planning order (priority, then list order)")
+    traffic: int = Field(description="other aircraft it was deconflicted from")
+
+
+class FleetPlanResponse(Open):
+    aircraft: list[FleetWindowAircraftOut]
+    separation: float
+
+
+class FleetMissionAircraftOut(Open):
+    id: str
+    status: Literal[
+        "reached_goal", "holding", "no_safe_plan", "not_departed", "step_budget_exhausted", "deadline"
+    ]
+    reason: str | None
+    segments: list[SegmentOut]
+    backup: list[SegmentOut]
+    backup_lap: int
+    metrics: MissionMetrics
+
+
+class FleetMissionResponse(Open):
+    aircraft: list[FleetMissionAircraftOut]
+    separation: float
+    min_separation: Num = Field(description="least distance between any two aircraft, backups included")
+    closest: dict[str, Any] | None = Field(description="{pair: [id, id], distance, time}")
+    steps: list[dict[str, Any]]
