@@ -403,6 +403,9 @@ class FleetWindowAircraft(Strict):
     priority: Priority = Field(default=0, description="higher is planned first (ASTM F3548)")
     altitude: AltitudeBand | None = None
     objective: Objective | None = Field(default=None, description="default: the fleet's objective")
+    limits: Limits | None = Field(
+        default=None, description="default: the fleet's; segment_time must be the fleet's"
+    )
     previous: FleetPrevious | None = Field(
         default=None, description="this aircraft's entry of the previous answer, as returned"
     )
@@ -418,6 +421,9 @@ class FleetMissionAircraft(Strict):
     priority: Priority = Field(default=0, description="higher is planned first (ASTM F3548)")
     altitude: AltitudeBand | None = None
     objective: Objective | None = Field(default=None, description="default: the fleet's objective")
+    limits: Limits | None = Field(
+        default=None, description="default: the fleet's; segment_time must be the fleet's"
+    )
 
     _ordered = field_validator("altitude")(_band_ordered)
     _moving = field_validator("start_velocity")(_nonzero)

@@ -18,6 +18,7 @@ use crate::bezier::Vec2;
 use crate::error::invalid;
 use crate::guidance::GuideCache;
 use crate::horizon::{PlannerConfig, Segment, State};
+use crate::limits::Limits;
 use crate::mission::Committed;
 use crate::objectives::Objective;
 use crate::scenario::Scenario;
@@ -50,6 +51,10 @@ pub struct WindowMemberDoc {
     /// Its own objective; omitted is the fleet's.
     #[serde(default)]
     pub objective: Option<Objective>,
+    /// Its own flight limits (a slower or faster aircraft); omitted is the
+    /// fleet's. Every aircraft's `segment_time` must be the fleet's.
+    #[serde(default)]
+    pub limits: Option<Limits>,
     /// Its entry of the previous fleet answer, as returned: the warm start,
     /// and the commitment it flies on if no new plan is found.
     #[serde(default)]
@@ -302,6 +307,7 @@ pub fn run_fleet_window(
                 altitude: e.altitude,
                 config: PlannerConfig {
                     objective: e.objective.unwrap_or(base.objective),
+                    limits: e.limits.unwrap_or(base.limits),
                     ..base
                 },
                 previous: e
@@ -406,6 +412,10 @@ pub struct MissionMemberDoc {
     /// Its own objective; omitted is the fleet's.
     #[serde(default)]
     pub objective: Option<Objective>,
+    /// Its own flight limits; omitted is the fleet's. Every aircraft's
+    /// `segment_time` must be the fleet's.
+    #[serde(default)]
+    pub limits: Option<Limits>,
 }
 
 /// One aircraft's part of a fleet mission's answer.
@@ -507,6 +517,7 @@ pub fn fleet_mission(doc: Value) -> Result<(FleetMission, Vec<String>, Option<St
             altitude: e.altitude,
             config: PlannerConfig {
                 objective: e.objective.unwrap_or(base.objective),
+                limits: e.limits.unwrap_or(base.limits),
                 ..base
             },
         })

@@ -147,6 +147,16 @@ fn validate(w: &FleetWindow) -> Result<(), PlanError> {
             ));
         }
         require_finite_point(&at("goal"), &m.goal)?;
+        let (dt, dt0) = (
+            m.config.limits.segment_time,
+            first.config.limits.segment_time,
+        );
+        if (dt - dt0).abs() > 1e-12 * dt0 {
+            return Err(invalid(
+                at("limits.segment_time"),
+                format!("every aircraft of a fleet flies segments of one duration ({dt0} s), got {dt} s"),
+            ));
+        }
         if (m.state.time - first.state.time).abs() > 1e-9 * (1.0 + first.state.time.abs()) {
             return Err(invalid(
                 at("state.time"),
