@@ -13,12 +13,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
-
 import uavplan
+from fastapi.testclient import TestClient
+from uavplan.service.app import create_app
+
 from bench.fleet_verifier import growing_clearance, pair_separation, timeline, verify_fleet
 from bench.verifier import verify_path
-from uavplan.service.app import create_app
 
 SEPARATION = 10.0
 DT = 1.0
