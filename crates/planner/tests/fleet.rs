@@ -1,0 +1,185 @@
+//! Fleet missions with windows made to fail: the separation invariant of
+//! `planner::fleet` must hold whatever fails. Checked here by a sampled
+//! verifier written apart from the planner's exact one (`keepout`): every
+//! pair's aligned segments, flown and committed (laps repeated over their
+//! common period and one more), sampled densely and refined by golden
+//! section around the lowest sample.
+
+use planner::fleet::{plan_fleet_mission, FleetAircraft, FleetMission, MemberStatus};
+use planner::horizon::{PlannerConfig, Segment};
+use planner::scenario::Scenario;
+use planner::{ObstacleField, QuadBezier, Vec2};
+
+const SEPARATION: f64 = 10.0;
+
+/// Slot k of an aircraft's timeline (flown, then committed with its lap
+/// repeating), from mission time `t0`.
+struct Line {
+    t0: f64,
+    curves: Vec<QuadBezier>,
+    lap: usize,
+}
+
+impl Line {
+    fn at(&self, k: i64) -> Option<QuadBezier> {
+        let n = self.curves.len() as i64;
+        if k < 0 {
+            return None;
+        }
+        if k < n {
+            return Some(self.curves[k as usize]);
+        }
+        if self.lap == 0 {
+            return None;
+        }
+        let lap = self.lap as i64;
+        Some(self.curves[(n - lap + (k - n) % lap) as usize])
+    }
+}
+
+fn line(flown: &[Segment], committed: &[Segment], lap: usize) -> Option<Line> {
+    let first = flown.first().or(committed.first())?;
+    let curves = flown.iter().chain(committed).map(|s| s.curve).collect();
+    Some(Line {
+        t0: first.start_time,
+        curves,
+        lap: if committed.is_empty() { 0 } else { lap },
+    })
+}
+
+/// Least distance of two curves flown over the same second, by 400 samples
+/// and a golden-section refinement around the lowest.
+fn sampled_min(a: &QuadBezier, b: &QuadBezier) -> f64 {
+    let d = |s: f64| (a.point(s) - b.point(s)).norm();
+    let n = 400;
+    let (best_i, _) = (0..=n)
+        .map(|i| (i, d(i as f64 / n as f64)))
+        .min_by(|x, y| x.1.total_cmp(&y.1))
+        .unwrap();
+    let (mut lo, mut hi) = (
+        (best_i as f64 - 1.0).max(0.0) / n as f64,
+        (best_i as f64 + 1.0).min(n as f64) / n as f64,
+    );
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..60 {
+        let (x1, x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if d(x1) < d(x2) {
+            hi = x2;
+        } else {
+            lo = x1;
+        }
+    }
+    d(0.5 * (lo + hi)).min(d(best_i as f64 / n as f64))
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// The least distance between two timelines while both fly.
+fn pair_min(a: &Line, b: &Line) -> f64 {
+    let off = (b.t0 - a.t0).round() as i64; // slot k of a is slot k - off of b
+    let end = match (a.lap, b.lap) {
+        (0, _) => a.curves.len() as i64,
+        (_, 0) => b.curves.len() as i64 + off,
+        (la, lb) => {
+            let lap_start = ((a.curves.len() - la) as i64).max(b.curves.len() as i64 - lb as i64 + off);
+            lap_start + 2 * (la * lb / gcd(la, lb)) as i64
+        }
+    };
+    (off.max(0)..end)
+        .filter_map(|k| Some(sampled_min(&a.at(k)?, &b.at(k - off)?)))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn swap(n: usize, radius: f64) -> Vec<(Vec2, Vec2)> {
+    (0..n)
+        .map(|i| {
+            let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            let p = Vec2::new(a.cos(), a.sin()) * radius;
+            (p, -p)
+        })
+        .collect()
+}
+
+fn mission(pairs: &[(Vec2, Vec2)], field: ObstacleField) -> FleetMission {
+    FleetMission {
+        aircraft: pairs
+            .iter()
+            .enumerate()
+            .map(|(i, &(start, goal))| FleetAircraft {
+                start,
+                start_velocity: None,
+                goal,
+                priority: (i % 3) as i64,
+                altitude: None,
+                config: PlannerConfig::default(),
+            })
+            .collect(),
+        field,
+        separation: SEPARATION,
+        max_steps: None,
+    }
+}
+
+/// Flies `m` with `fails`, then checks every pair by the sampled verifier
+/// and that no aircraft was left without a safe plan; the count of windows
+/// that failed and flew on instead.
+fn separated_under_failures(m: &FleetMission, fails: &dyn Fn(usize, usize) -> bool) -> usize {
+    let result = plan_fleet_mission(m, None, fails).expect("valid fleet");
+    let lines: Vec<Option<Line>> = result
+        .members
+        .iter()
+        .map(|r| line(&r.segments, &r.backup, r.backup_lap))
+        .collect();
+    for a in 0..lines.len() {
+        for b in a + 1..lines.len() {
+            if let (Some(la), Some(lb)) = (&lines[a], &lines[b]) {
+                let d = pair_min(la, lb);
+                assert!(d >= SEPARATION - 1e-6, "aircraft {a} and {b} came within {d} m");
+            }
+        }
+    }
+    for (i, r) in result.members.iter().enumerate() {
+        assert!(
+            !matches!(r.status, MemberStatus::NoSafePlan | MemberStatus::NotDeparted),
+            "aircraft {i}: {:?} {:?}",
+            r.status,
+            r.reason
+        );
+    }
+    result.members.iter().map(|r| r.flew_on).sum()
+}
+
+#[test]
+fn a_swap_stays_separated_when_a_third_of_the_windows_fail() {
+    let m = mission(&swap(8, 100.0), ObstacleField::default());
+    let flew_on = separated_under_failures(&m, &|step, i| step > 0 && (step + i) % 3 == 0);
+    assert!(flew_on > 10, "the injected failures were flown on: {flew_on}");
+}
+
+#[test]
+fn a_swap_stays_separated_when_every_window_of_a_step_fails() {
+    let m = mission(&swap(12, 120.0), ObstacleField::default());
+    let flew_on = separated_under_failures(&m, &|step, _| (4..=6).contains(&step) || step == 9);
+    assert!(flew_on >= 12 * 4, "every aircraft flew on in each failed step: {flew_on}");
+}
+
+#[test]
+fn crossings_among_statics_stay_separated_when_high_priority_windows_fail() {
+    let field = Scenario::paper_random(7).field();
+    let ring = swap(10, 75.0);
+    let centre = Vec2::new(50.0, 50.0);
+    let pairs: Vec<(Vec2, Vec2)> = ring
+        .iter()
+        .enumerate()
+        .map(|(i, &(s, _))| (centre + s, centre + ring[(i * 3 + 5) % 10].0))
+        .collect();
+    let m = mission(&pairs, field);
+    // Priority 2 (every third aircraft) fails every other step.
+    separated_under_failures(&m, &|step, i| i % 3 == 2 && step % 2 == 1);
+}
