@@ -1,15 +1,15 @@
-//! A fleet mission from the command line, for exploring: antipodal swaps of
-//! N aircraft on a circle, or random crossings among a seeded static field.
+//! A fleet mission from the command line, for exploring and profiling:
+//! antipodal swaps of N aircraft on a circle, or a fleet mission document.
 //!
 //!     cargo run --release --example fleet -- swap 8 [RADIUS]
-//!     cargo run --release --example fleet -- cross 20 SEED
+//!     cargo run --release --example fleet -- FLEET.json
 //!
 //! Prints each aircraft's status and the fleet's closest approach and step
 //! times; the tests and `bench/fleet.py` verify independently.
 
+use planner::fleet::doc::fleet_mission;
 use planner::fleet::{plan_fleet_mission, FleetAircraft, FleetMission};
 use planner::horizon::PlannerConfig;
-use planner::scenario::Scenario;
 use planner::{ObstacleField, Vec2};
 
 fn swap(n: usize, radius: f64) -> FleetMission {
@@ -41,11 +41,10 @@ fn main() {
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(8);
     let mission = match kind {
         "swap" => swap(n, args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100.0)),
-        _ => {
-            let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
-            let field = Scenario::paper_random(seed).field();
-            let _ = field;
-            swap(n, 100.0)
+        path => {
+            let text = std::fs::read_to_string(path).expect("a fleet mission document");
+            let doc: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+            fleet_mission(doc).expect("a valid fleet mission").0
         }
     };
     let result = plan_fleet_mission(&mission, None, &|_, _| false).expect("valid fleet");

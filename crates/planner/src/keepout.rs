@@ -338,10 +338,35 @@ impl Keepout {
     pub fn clear_of_flight(&self, ours: &Flight) -> bool {
         let dt = ours.segment_time;
         let slots = self.slots_to_check(ours);
+        if let Track::Flight(theirs) = &self.track {
+            // Apart for good: every point either will ever fly is farther
+            // from every point of the other than the largest radius checked.
+            let (ca, ra) = ours.bounding_disk(0);
+            let (cb, rb) = theirs.bounding_disk(theirs.slot_at(ours.start_time).unwrap_or(0));
+            if (ca - cb).norm() - ra - rb > self.radius_at(ours.slot_time(slots)) {
+                return true;
+            }
+        }
         (0..slots).all(|k| match ours.curve(k) {
-            Some(c) => self.clearance(&c, ours.slot_time(k), dt) >= 0.0,
+            Some(c) => {
+                let t0 = ours.slot_time(k);
+                self.surely_clear(&c, t0, dt) || self.clearance(&c, t0, dt) >= 0.0
+            }
             None => true,
         })
+    }
+
+    /// A cheap sufficient test of `clearance ≥ 0`: the relative curve lies
+    /// in the disk around its control points' mean that holds them, and
+    /// that disk is clear of the largest radius over the slot.
+    fn surely_clear(&self, segment: &QuadBezier, t0: f64, dt: f64) -> bool {
+        let Some(centre) = self.centre_over(t0, dt) else {
+            return true;
+        };
+        let rel = [0, 1, 2].map(|k| segment.p[k] - centre.p[k]);
+        let mean = (rel[0] + rel[1] + rel[2]) / 3.0;
+        let reach = rel.iter().map(|p| (p - mean).norm()).fold(0.0, f64::max);
+        mean.norm() - reach >= self.radius_at(t0 + dt)
     }
 
     /// How many of `ours`' slots settle every later instant.

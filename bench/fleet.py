@@ -1,0 +1,222 @@
+"""Fleet benchmark (issue 18): fleets of 8 to 100 aircraft flown together, deconflicted.
+
+    python -m bench.fleet --markdown docs/fleet.md --json docs/fleet.json
+
+Two kinds of fleet, each on seeds that the fleet code was never tuned on (the tests use seeds 1 to
+3 and swaps of 8, 16 and 32 on fixed circles; this uses seeds from ``--first-seed``, default 1001):
+
+* **swap**: N aircraft on a circle, each flying to the opposite point, the circle jittered by the
+  seed (radius and phase), so that the straight paths all meet in the middle;
+* **crossing**: N aircraft between random points of a square of tiled paper random fields (one
+  seeded field per 100 m tile, about 42 static circles each), each trip at least half the square's
+  side.
+
+For each fleet it reports arrival, the least separation (by the independent pairwise verifier,
+:mod:`bench.fleet_verifier`, backups included), obstacle and limit violations (by
+:mod:`bench.verifier`), the fleet step's wall time (median, 90th percentile and maximum, one
+core: the fleet is planned on one thread), and how many pairs would have lost separation had each
+aircraft been planned alone (``uavplan.plan_mission``, the same scenario, no deconfliction).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import uavplan
+
+from bench.fleet_verifier import verify_fleet
+from bench.verifier import verify_path
+
+SEPARATION = 10.0
+DT = 1.0
+
+
+def swap(n: int, seed: int) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    radius = max(100.0, 30.0 * n / (2 * math.pi)) * rng.uniform(1.0, 1.2)
+    phase = rng.uniform(0, 2 * math.pi)
+    aircraft = []
+    for i in range(n):
+        a = phase + 2 * math.pi * i / n
+        p = [radius * math.cos(a), radius * math.sin(a)]
+        aircraft.append({"id": f"s{i}", "start": p, "goal": [-p[0], -p[1]]})
+    return {"name": f"swap-{n}-{seed}", "aircraft": aircraft}
+
+
+def tiled_field(side_tiles: int, seed: int) -> list[dict[str, Any]]:
+    obstacles = []
+    for i in range(side_tiles):
+        for j in range(side_tiles):
+            tile = uavplan._core.scenario("paper", seed * 1000 + i * side_tiles + j)
+            for o in tile["static_obstacles"]:
+                obstacles.append({"center": [o["center"][0] + 100 * i, o["center"][1] + 100 * j], "radius": o["radius"]})
+    return obstacles
+
+
+def clear_point(rng: np.random.Generator, side: float, statics: list[dict[str, Any]], taken: list[Any]) -> list[float]:
+    centres = np.array([o["center"] for o in statics]) if statics else np.zeros((0, 2))
+    radii = np.array([o["radius"] for o in statics]) if statics else np.zeros(0)
+    while True:
+        p = rng.uniform(0, side, 2)
+        if len(centres) and np.any(np.linalg.norm(centres - p, axis=1) - radii < 3.0):
+            continue
+        if any(math.dist(p, q) < 2 * SEPARATION for q in taken):
+            continue
+        return [float(p[0]), float(p[1])]
+
+
+def crossing(n: int, seed: int) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    tiles = max(1, math.ceil(math.sqrt(n / 4)))
+    side = 100.0 * tiles
+    statics = tiled_field(tiles, seed)
+    starts: list[list[float]] = []
+    goals: list[list[float]] = []
+    for _ in range(n):
+        s = clear_point(rng, side, statics, starts)
+        while True:
+            g = clear_point(rng, side, statics, goals)
+            if math.dist(s, g) >= side / 2:
+                break
+        starts.append(s)
+        goals.append(g)
+    aircraft = [{"id": f"c{i}", "start": s, "goal": g} for i, (s, g) in enumerate(zip(starts, goals, strict=True))]
+    return {"name": f"crossing-{n}-{seed}", "aircraft": aircraft, "static_obstacles": statics}
+
+
+def violations(doc: dict[str, Any], answer: dict[str, Any]) -> int:
+    bad = 0
+    for a, spec in zip(answer["aircraft"], doc["aircraft"], strict=True):
+        chain = a["segments"] + a["backup"]
+        if not chain:
+            continue
+        arrived = a["status"] == "reached_goal"
+        report = verify_path(
+            [s["control_points"] for s in chain],
+            [s["start_time"] for s in chain],
+            static_obstacles=doc.get("static_obstacles", []),
+            start=spec["start"],
+            goal=spec["goal"] if arrived else None,
+            check_goal=arrived,
+            check_start_time=False,
+            check_speeds=True,
+        )
+        bad += len(report.violations)
+    return bad
+
+
+def alone_conflicts(doc: dict[str, Any]) -> tuple[int, float]:
+    """Pairs that lose separation when each aircraft is planned alone, and their least distance."""
+    answers = []
+    for a in doc["aircraft"]:
+        scenario = {"start": a["start"], "goal": a["goal"], "static_obstacles": doc.get("static_obstacles", [])}
+        r = uavplan.plan_mission(scenario).to_dict()
+        answers.append({"id": a["id"], "segments": r["segments"], "backup": r["backup"], "backup_lap": r["backup_lap"]})
+    verdict = verify_fleet(answers, SEPARATION, DT)
+    return len(verdict.losses), verdict.min_separation
+
+
+def run_one(doc: dict[str, Any]) -> dict[str, Any]:
+    began = time.perf_counter()
+    answer = uavplan.plan_fleet_mission(doc)
+    wall = time.perf_counter() - began
+    verdict = verify_fleet(answer["aircraft"], SEPARATION, DT, extra_periods=1)
+    steps = np.array([s["wall_time_ms"] for s in answer["steps"]])
+    conflicts, alone_min = alone_conflicts(doc)
+    return {
+        "name": doc["name"],
+        "aircraft": len(doc["aircraft"]),
+        "arrived": sum(a["status"] == "reached_goal" for a in answer["aircraft"]),
+        "statuses": sorted({a["status"] for a in answer["aircraft"]}),
+        "separation_losses": len(verdict.losses),
+        "min_separation": verdict.min_separation,
+        "violations": violations(doc, answer),
+        "steps": len(steps),
+        "step_ms_p50": float(np.median(steps)),
+        "step_ms_p90": float(np.percentile(steps, 90)),
+        "step_ms_max": float(steps.max()),
+        "per_aircraft_window_ms_p50": float(np.median(steps / np.array([s["active"] for s in answer["steps"]]))),
+        "alone_conflicts": conflicts,
+        "alone_min_separation": alone_min,
+        "wall_s": wall,
+    }
+
+
+def render(res: dict[str, Any]) -> str:
+    rows = res["fleets"]
+    lines = [
+        "# Fleet benchmark",
+        "",
+        "Written by `python -m bench.fleet --markdown docs/fleet.md --json docs/fleet.json` "
+        f"on {res['machine']} ({res['date']}); seeds from {res['first_seed']}, never tuned on. "
+        "Step times are wall-clock on one core of a shared 2-core machine; the separation and "
+        "violations are by the independent verifiers (`bench/fleet_verifier.py`, `bench/verifier.py`), "
+        "backups included. *Alone* plans each aircraft by itself (`uavplan.plan_mission`) on the same "
+        "field and counts the pairs that then come closer than the separation.",
+        "",
+        f"Separation {SEPARATION:g} m, the planner's defaults otherwise.",
+        "",
+        "| fleet | aircraft | arrived | separation losses | least separation, m | obstacle or limit violations "
+        "| steps | step p50, ms | step p90, ms | step max, ms | window p50 per aircraft, ms "
+        "| pairs in conflict alone | least separation alone, m |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['name']} | {r['aircraft']} | {r['arrived']} | {r['separation_losses']} | "
+            f"{r['min_separation']:.3f} | {r['violations']} | {r['steps']} | {r['step_ms_p50']:.1f} | "
+            f"{r['step_ms_p90']:.1f} | {r['step_ms_max']:.1f} | {r['per_aircraft_window_ms_p50']:.2f} | "
+            f"{r['alone_conflicts']} | {r['alone_min_separation']:.3f} |"
+        )
+    total = sum(r["aircraft"] for r in rows)
+    arrived = sum(r["arrived"] for r in rows)
+    lines += [
+        "",
+        f"In all: {arrived} of {total} aircraft arrived ({100 * arrived / max(total, 1):.1f}%), "
+        f"{sum(r['separation_losses'] for r in rows)} separation losses, "
+        f"{sum(r['violations'] for r in rows)} obstacle or limit violations; "
+        f"planned alone, {sum(r['alone_conflicts'] for r in rows)} pairs would have lost separation.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.fleet", description=__doc__.splitlines()[0])
+    parser.add_argument("--swaps", default="8,16,32", help="swap fleet sizes")
+    parser.add_argument("--crossings", default="8,25,50,100", help="crossing fleet sizes")
+    parser.add_argument("--seeds", type=int, default=2, help="fleets of each size")
+    parser.add_argument("--first-seed", type=int, default=1001)
+    parser.add_argument("--markdown", type=Path, default=None)
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    fleets = []
+    for kind, sizes in (("swap", args.swaps), ("crossing", args.crossings)):
+        for n in [int(x) for x in sizes.split(",") if x]:
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                doc = swap(n, seed) if kind == "swap" else crossing(n, seed)
+                row = run_one(doc)
+                print(json.dumps(row), flush=True)
+                fleets.append(row)
+    res = {
+        "machine": f"{platform.machine()} {platform.system()}, {platform.python_version()}",
+        "date": time.strftime("%Y-%m-%d"),
+        "first_seed": args.first_seed,
+        "fleets": fleets,
+    }
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=2) + "\n")
+    if args.markdown:
+        args.markdown.write_text(render(res))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
