@@ -56,11 +56,15 @@ def tiled_field(side_tiles: int, seed: int) -> list[dict[str, Any]]:
         for j in range(side_tiles):
             tile = uavplan._core.scenario("paper", seed * 1000 + i * side_tiles + j)
             for o in tile["static_obstacles"]:
-                obstacles.append({"center": [o["center"][0] + 100 * i, o["center"][1] + 100 * j], "radius": o["radius"]})
+                obstacles.append(
+                    {"center": [o["center"][0] + 100 * i, o["center"][1] + 100 * j], "radius": o["radius"]}
+                )
     return obstacles
 
 
-def clear_point(rng: np.random.Generator, side: float, statics: list[dict[str, Any]], taken: list[Any]) -> list[float]:
+def clear_point(
+    rng: np.random.Generator, side: float, statics: list[dict[str, Any]], taken: list[Any]
+) -> list[float]:
     centres = np.array([o["center"] for o in statics]) if statics else np.zeros((0, 2))
     radii = np.array([o["radius"] for o in statics]) if statics else np.zeros(0)
     while True:
@@ -87,7 +91,9 @@ def crossing(n: int, seed: int) -> dict[str, Any]:
                 break
         starts.append(s)
         goals.append(g)
-    aircraft = [{"id": f"c{i}", "start": s, "goal": g} for i, (s, g) in enumerate(zip(starts, goals, strict=True))]
+    aircraft = [
+        {"id": f"c{i}", "start": s, "goal": g} for i, (s, g) in enumerate(zip(starts, goals, strict=True))
+    ]
     return {"name": f"crossing-{n}-{seed}", "aircraft": aircraft, "static_obstacles": statics}
 
 
@@ -116,9 +122,15 @@ def alone_conflicts(doc: dict[str, Any]) -> tuple[int, float]:
     """Pairs that lose separation when each aircraft is planned alone, and their least distance."""
     answers = []
     for a in doc["aircraft"]:
-        scenario = {"start": a["start"], "goal": a["goal"], "static_obstacles": doc.get("static_obstacles", [])}
+        scenario = {
+            "start": a["start"],
+            "goal": a["goal"],
+            "static_obstacles": doc.get("static_obstacles", []),
+        }
         r = uavplan.plan_mission(scenario).to_dict()
-        answers.append({"id": a["id"], "segments": r["segments"], "backup": r["backup"], "backup_lap": r["backup_lap"]})
+        answers.append(
+            {"id": a["id"], "segments": r["segments"], "backup": r["backup"], "backup_lap": r["backup_lap"]}
+        )
     verdict = verify_fleet(answers, SEPARATION, DT)
     return len(verdict.losses), verdict.min_separation
 
@@ -142,7 +154,9 @@ def run_one(doc: dict[str, Any]) -> dict[str, Any]:
         "step_ms_p50": float(np.median(steps)),
         "step_ms_p90": float(np.percentile(steps, 90)),
         "step_ms_max": float(steps.max()),
-        "per_aircraft_window_ms_p50": float(np.median(steps / np.array([s["active"] for s in answer["steps"]]))),
+        "per_aircraft_window_ms_p50": float(
+            np.median(steps / np.array([s["active"] for s in answer["steps"]]))
+        ),
         "alone_conflicts": conflicts,
         "alone_min_separation": alone_min,
         "wall_s": wall,
@@ -163,7 +177,8 @@ def render(res: dict[str, Any]) -> str:
         "",
         f"Separation {SEPARATION:g} m, the planner's defaults otherwise.",
         "",
-        "| fleet | aircraft | arrived | separation losses | least separation, m | obstacle or limit violations "
+        "| fleet | aircraft | arrived | separation losses | least separation, m "
+        "| obstacle or limit violations "
         "| steps | step p50, ms | step p90, ms | step max, ms | window p50 per aircraft, ms "
         "| pairs in conflict alone | least separation alone, m |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",

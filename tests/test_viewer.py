@@ -347,3 +347,39 @@ def test_backups_are_drawn_dashed(page: object) -> None:
     expect(pg.locator("#step-label")).to_contain_text("whole mission")
     expect(pg.locator("#plot path.backup")).to_have_count(0)
     assert not pg.js_errors, pg.js_errors  # type: ignore[attr-defined]
+
+
+def test_fleet_page_plays_a_fleet_mission(page: object, server: str) -> None:
+    # Last in this file: it leaves the single-aircraft page.
+    pg = page
+    pg.goto(server + "/fleet", wait_until="load")  # type: ignore[attr-defined]
+    pg.fill("#fleet-size", "6")  # type: ignore[attr-defined]
+    pg.click("#plan")  # type: ignore[attr-defined]
+    pg.wait_for_selector("#status:has-text('arrived')")  # type: ignore[attr-defined]
+    assert pg.locator("g.aircraft").count() == 6  # type: ignore[attr-defined]
+    assert pg.locator("path.flown").count() == 6  # type: ignore[attr-defined]
+    label = pg.locator("text.closest-label").inner_text()  # type: ignore[attr-defined]
+    distance = float(label.split(" m")[0])
+    assert distance >= 10.0 - 1e-3
+    assert pg.locator("#status").inner_text() == "6 of 6 arrived."  # type: ignore[attr-defined]
+
+    def positions() -> list[tuple[float, float]]:
+        dots = pg.locator("circle.position")  # type: ignore[attr-defined]
+        return [(float(d.get_attribute("data-x")), float(d.get_attribute("data-y"))) for d in dots.all()]
+
+    at_start = positions()
+    slider_max = float(pg.get_attribute("#time", "max"))  # type: ignore[attr-defined]
+    pg.evaluate(  # type: ignore[attr-defined]
+        "(t) => { const s = document.getElementById('time'); s.value = String(t);"
+        " s.dispatchEvent(new Event('input')); }",
+        slider_max / 2,
+    )
+    midway = positions()
+    assert len(at_start) == len(midway) == 6
+    assert any(math.dist(a, b) > 1.0 for a, b in zip(at_start, midway, strict=True))  # they moved
+    for i in range(6):
+        for j in range(i + 1, 6):
+            assert math.dist(midway[i], midway[j]) >= 10.0 - 1e-6
+    ARTIFACTS.mkdir(exist_ok=True)
+    pg.locator("#plot-wrap").screenshot(path=str(ARTIFACTS / "fleet.png"))  # type: ignore[attr-defined]
+    assert not pg.js_errors  # type: ignore[attr-defined]

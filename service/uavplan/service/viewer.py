@@ -1,4 +1,5 @@
-"""The viewer page: ``GET /`` and ``/static/*``, served from this package (no build step, no CDN).
+"""The viewer pages: ``GET /`` (one aircraft), ``GET /fleet`` (a fleet mission) and ``/static/*``,
+served from this package (no build step, no CDN).
 
 Call :func:`mount_viewer` on an application made by
 :func:`uavplan.service.app.create_app`::
@@ -9,7 +10,8 @@ Call :func:`mount_viewer` on an application made by
 
 The page (``static/index.html``, ``viewer.js``, ``viewer.css``) talks to the
 service's own ``GET /scenarios/{kind}`` (its fields are the planner's), ``POST
-/missions`` and ``POST /plan``; it has no other backend.
+/missions`` and ``POST /plan``; the fleet page (``fleet.html``, ``fleet.js``) to ``POST /fleet/missions``.
+They have no other backend.
 """
 
 from __future__ import annotations
@@ -63,6 +65,14 @@ def mount_viewer(app: FastAPI) -> FastAPI:
             index, media_type="text/html", headers={"Cache-Control": "no-cache", **SECURITY_HEADERS}
         )
 
+    async def fleet_page() -> FileResponse:
+        return FileResponse(
+            STATIC_DIR / "fleet.html",
+            media_type="text/html",
+            headers={"Cache-Control": "no-cache", **SECURITY_HEADERS},
+        )
+
     app.add_api_route("/", viewer_page, methods=["GET"], include_in_schema=False)
+    app.add_api_route("/fleet", fleet_page, methods=["GET"], include_in_schema=False)
     app.mount("/static", _ViewerFiles(directory=STATIC_DIR), name="static")
     return app
