@@ -16,6 +16,9 @@ For each fleet it reports arrival, the least separation (by the independent pair
 :mod:`bench.verifier`), the fleet step's wall time (median, 90th percentile and maximum, one
 core: the fleet is planned on one thread), and how many pairs would have lost separation had each
 aircraft been planned alone (``uavplan.plan_mission``, the same scenario, no deconfliction).
+
+It also flies paper fields with movers whose keep-out radius grows, and counts the segments that come
+inside a grown radius, planned with the growth and planned as if the radii did not grow.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from typing import Any
 import numpy as np
 import uavplan
 
-from bench.fleet_verifier import verify_fleet
+from bench.fleet_verifier import growing_clearance, verify_fleet
 from bench.verifier import verify_path
 
 SEPARATION = 10.0
@@ -135,6 +138,74 @@ def alone_conflicts(doc: dict[str, Any]) -> tuple[int, float]:
     return len(verdict.losses), verdict.min_separation
 
 
+def growing_movers(seed: int) -> list[dict[str, Any]]:
+    """Three movers crossing the paper field's diagonal, their radii growing 0.2 to 0.6 m/s."""
+    rng = np.random.default_rng(seed)
+    movers = []
+    for _ in range(3):
+        s = rng.uniform(20, 80)
+        heading = rng.uniform(0, 2 * math.pi)
+        speed = rng.uniform(2, 6)
+        v = [speed * math.cos(heading), speed * math.sin(heading)]
+        when = s / 12.0  # about when the aircraft passes (s, s) on the diagonal
+        centre = [s - v[0] * when, s - v[1] * when]
+        movers.append(
+            {
+                "center": centre,
+                "radius": float(rng.uniform(2, 4)),
+                "velocity": v,
+                "radius_growth": float(rng.uniform(0.2, 0.6)),
+            }
+        )
+    return movers
+
+
+def incursions(result: dict[str, Any], movers: list[dict[str, Any]]) -> int:
+    """Segments (flown and left committed to) that come inside some mover's grown radius."""
+    bad = 0
+    for s in result["segments"] + result["backup"]:
+        dt = s["end_time"] - s["start_time"]
+        for m in movers:
+            gap = growing_clearance(
+                s["control_points"],
+                s["start_time"],
+                dt,
+                m["center"],
+                m["velocity"],
+                m["radius"],
+                m["radius_growth"],
+            )
+            bad += gap < -1e-9
+    return bad
+
+
+def growth_study(first_seed: int, count: int) -> dict[str, Any]:
+    """Paper fields with growing movers: incursions into the grown radii, planned with the growth and
+    planned as if the radii did not grow (the same fields, verified against the grown radii)."""
+    rows = {
+        "missions": 0,
+        "arrived": 0,
+        "incursions": 0,
+        "ignoring_growth_incursions": 0,
+        "ignoring_growth_missions": 0,
+    }
+    for seed in range(first_seed, first_seed + count):
+        field = uavplan._core.scenario("paper", seed)
+        movers = growing_movers(seed)
+        doc = {"start": field["start"], "goal": field["goal"], "static_obstacles": field["static_obstacles"]}
+        with_growth = uavplan.plan_mission({**doc, "dynamic_obstacles": movers}).to_dict()
+        without = uavplan.plan_mission(
+            {**doc, "dynamic_obstacles": [{**m, "radius_growth": 0.0} for m in movers]}
+        ).to_dict()
+        rows["missions"] += 1
+        rows["arrived"] += with_growth["status"] == "reached_goal"
+        rows["incursions"] += incursions(with_growth, movers)
+        bad = incursions(without, movers)
+        rows["ignoring_growth_incursions"] += bad
+        rows["ignoring_growth_missions"] += bad > 0
+    return rows
+
+
 def run_one(doc: dict[str, Any]) -> dict[str, Any]:
     began = time.perf_counter()
     answer = uavplan.plan_fleet_mission(doc)
@@ -200,6 +271,23 @@ def render(res: dict[str, Any]) -> str:
         f"planned alone, {sum(r['alone_conflicts'] for r in rows)} pairs would have lost separation.",
         "",
     ]
+    g = res.get("growth")
+    if g:
+        lines += [
+            "## Growing keep-out radii",
+            "",
+            f"Paper random fields (seeds from {res['first_seed']}) with three movers each crossing the "
+            "diagonal, their radii growing 0.2 to 0.6 m/s from time 0. Every segment flown and left "
+            "committed to is checked against the grown radius at every instant by "
+            "`bench.fleet_verifier.growing_clearance` (dense samples refined by a bounded minimisation).",
+            "",
+            "| missions | arrived | segments inside a grown radius | planned as if radii did not grow: "
+            "segments inside / missions with any |",
+            "|---|---|---|---|",
+            f"| {g['missions']} | {g['arrived']} | {g['incursions']} | "
+            f"{g['ignoring_growth_incursions']} / {g['ignoring_growth_missions']} |",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -209,6 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--crossings", default="8,25,50,100", help="crossing fleet sizes")
     parser.add_argument("--seeds", type=int, default=2, help="fleets of each size")
     parser.add_argument("--first-seed", type=int, default=1001)
+    parser.add_argument("--growth-fields", type=int, default=30, help="paper fields with growing movers")
     parser.add_argument("--markdown", type=Path, default=None)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
@@ -220,7 +309,10 @@ def main(argv: list[str] | None = None) -> int:
                 row = run_one(doc)
                 print(json.dumps(row), flush=True)
                 fleets.append(row)
+    growth = growth_study(args.first_seed, args.growth_fields)
+    print(json.dumps(growth), flush=True)
     res = {
+        "growth": growth,
         "machine": f"{platform.machine()} {platform.system()}, {platform.python_version()}",
         "date": time.strftime("%Y-%m-%d"),
         "first_seed": args.first_seed,

@@ -371,3 +371,40 @@ def test_cli_flies_a_fleet_file(tmp_path: Any) -> None:
     assert "min separation" in run.stdout
     answer = json.loads(out.read_text())
     check_fleet(swap(4, 60.0), answer)
+
+
+def test_a_plan_keeps_clear_of_another_aircraft_s_predicted_flight() -> None:
+    # Another aircraft crosses the straight line to the goal, flying north over x = 40 at 12 m/s.
+    other = {
+        "segments": [
+            {
+                "control_points": [[40.0, -30.0 + 12 * k], [40.0, -24.0 + 12 * k], [40.0, -18.0 + 12 * k]],
+                "start_time": k,
+            }
+            for k in range(8)
+        ],
+        "radius": 10.0,
+    }
+    state = {"position": [0.0, 0.0], "velocity": [12.0, 0.0], "time": 0.0}
+    result = uavplan.plan_window(state, [140.0, 0.0], trajectory_obstacles=[other]).to_dict()
+    ours = {"id": "ours", "segments": result["segments"][: result["backup_follows"]], **_backup(result)}
+    verdict = verify_fleet([ours, {"id": "other", "segments": other["segments"]}], 10.0, DT)
+    assert not verdict.losses, verdict.losses
+    # Without it, the plan flies straight through.
+    plain = uavplan.plan_window(state, [140.0, 0.0]).to_dict()
+    bare = {"id": "ours", "segments": plain["segments"][: plain["backup_follows"]], **_backup(plain)}
+    assert verify_fleet([bare, {"id": "other", "segments": other["segments"]}], 10.0, DT).losses
+
+
+def _backup(result: dict[str, Any]) -> dict[str, Any]:
+    return {"backup": result["backup"], "backup_lap": result["backup_lap"]}
+
+
+def test_a_trajectory_off_the_window_grid_is_refused() -> None:
+    other = {
+        "segments": [{"control_points": [[40.0, 0.0], [45.0, 0.0], [50.0, 0.0]], "start_time": 0.5}],
+        "radius": 5.0,
+    }
+    with pytest.raises(uavplan.InvalidInputError) as e:
+        uavplan.plan_window({"position": [0.0, 0.0]}, [100.0, 0.0], trajectory_obstacles=[other])
+    assert e.value.field == "trajectory_obstacles[0].start_time"

@@ -116,6 +116,7 @@ def plan_window(
     static_obstacles: Iterable[Any] | np.ndarray | None = None,
     dynamic_obstacles: Iterable[Any] | np.ndarray | None = None,
     *,
+    trajectory_obstacles: Iterable[Any] | None = None,
     objective: str = "length",
     limits: Limits | Mapping[str, Any] | None = None,
     segments: int | None = None,
@@ -159,6 +160,9 @@ def plan_window(
     ``warm_start_backup``, its ``backup.segments``, a window that finds no
     new plan answers ``status == "continue"`` with those two when they still
     verify from ``state``. ``None`` takes the planner's default.
+    ``trajectory_obstacles``: other aircraft's predicted flights, each ``{"segments": [...],
+    "lap": n, "radius": r, "radius_growth": g}`` (segment documents on the window's segment grid,
+    the last ``lap`` a closed lap repeated), kept ``radius`` metres from at every instant.
     ``planner``: the handle whose guide cache the window uses (a service
     owns one; default: this module's).
     """
@@ -167,6 +171,7 @@ def plan_window(
         "goal": goal,
         "static_obstacles": _obstacles(static_obstacles, "static_obstacles"),
         "dynamic_obstacles": _obstacles(dynamic_obstacles, "dynamic_obstacles"),
+        "trajectory_obstacles": list(trajectory_obstacles or []),
         "objective": objective,
         "safety_margin": safety_margin,
     }

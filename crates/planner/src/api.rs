@@ -16,7 +16,7 @@ use crate::mission::{
 };
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
-use crate::scenario::{DynamicObstacleDoc, Scenario, StaticObstacleDoc};
+use crate::scenario::{DynamicObstacleDoc, Scenario, StaticObstacleDoc, TrajectoryObstacleDoc};
 use crate::{Aircraft, Guidance, Limits, PlanError};
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -143,6 +143,9 @@ pub struct WindowRequestDoc {
     pub static_obstacles: Vec<StaticObstacleDoc>,
     /// Circles moving at constant velocity, positioned at mission time 0.
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
+    /// Other aircraft's predicted flights, on the window's segment grid.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// What the window minimises.
     pub objective: Objective,
     /// Segment duration, length (hence speed) and turn-radius limits.
@@ -198,6 +201,7 @@ impl Default for WindowRequestDoc {
             goal: [100.0, 100.0],
             static_obstacles: Vec::new(),
             dynamic_obstacles: Vec::new(),
+            trajectory_obstacles: Vec::new(),
             objective: c.objective,
             limits: c.limits,
             segments: c.segments_per_window,
@@ -444,6 +448,8 @@ pub fn run_window(
     let scenario = Scenario {
         static_obstacles: doc.static_obstacles.clone(),
         dynamic_obstacles: doc.dynamic_obstacles.clone(),
+        trajectory_obstacles: doc.trajectory_obstacles.clone(),
+        limits: doc.limits,
         ..Scenario::default()
     };
     let field: ObstacleField = scenario.field();

@@ -39,6 +39,8 @@ pub enum ObstacleKind {
     Dynamic,
     /// `aircraft`: another aircraft of the fleet, along its planned flight.
     Aircraft,
+    /// `trajectory_obstacles`: another aircraft's predicted flight.
+    Trajectory,
 }
 
 impl ObstacleId {
@@ -49,6 +51,7 @@ impl ObstacleId {
             ObstacleKind::Static => format!("static_obstacles[{}]", self.index),
             ObstacleKind::Dynamic => format!("dynamic_obstacles[{}]", self.index),
             ObstacleKind::Aircraft => format!("aircraft[{}]", self.index),
+            ObstacleKind::Trajectory => format!("trajectory_obstacles[{}]", self.index),
         }
     }
 }

@@ -6,7 +6,7 @@ use crate::bezier::Vec2;
 use crate::error::{invalid, PlanError};
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::{PlannerConfig, StartPolicy};
-use crate::keepout::{Keepout, Track};
+use crate::keepout::{Flight, Keepout, Track};
 use crate::limits::Limits;
 use crate::mission::Mission;
 use crate::objectives::Objective;
@@ -44,6 +44,47 @@ pub struct DynamicObstacleDoc {
     pub radius_growth: f64,
 }
 
+/// Another aircraft's predicted flight, as `trajectory_obstacles` lists
+/// them: a chain of segments flown one after another from the first's
+/// `start_time`, each over `limits.segment_time`, whose last `lap` segments
+/// are a closed lap flown again and again (0: the flight ends with its last
+/// segment). It must share the plan's segment grid (joints at the same
+/// times). Planned around exactly (see `keepout`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryObstacleDoc {
+    /// The segments: `control_points` and the first's `start_time` are read.
+    pub segments: Vec<crate::api::SegmentDoc>,
+    /// Segments at the end of `segments` that form a closed lap.
+    #[serde(default)]
+    pub lap: usize,
+    /// The distance to keep from it, m, > 0; `safety_margin` is added.
+    pub radius: f64,
+    /// How fast that distance grows, m/s, ≥ 0, from the first segment's
+    /// start (the uncertainty of the prediction).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub radius_growth: f64,
+}
+
+impl TrajectoryObstacleDoc {
+    /// The keep-out disc along the flight, its segments of `dt` each.
+    pub fn keepout(&self, dt: f64) -> Keepout {
+        let start_time = self.segments.first().map_or(0.0, |s| s.start_time);
+        let flight = Flight {
+            start_time,
+            segment_time: dt,
+            curves: self.segments.iter().map(|s| s.to_segment().curve).collect(),
+            lap_len: self.lap,
+        };
+        Keepout {
+            track: Track::Flight(std::sync::Arc::new(flight)),
+            radius: self.radius,
+            radius_growth: self.radius_growth,
+            growth_from: start_time,
+        }
+    }
+}
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
@@ -67,6 +108,9 @@ pub struct Scenario {
     pub static_obstacles: Vec<StaticObstacleDoc>,
     /// Circles moving at constant velocity from mission time 0.
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
+    /// Other aircraft's predicted flights (see `TrajectoryObstacleDoc`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
     /// How many segments each window plans (the paper's m; bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is flown.
@@ -112,6 +156,7 @@ impl Default for Scenario {
             start_velocity: None,
             static_obstacles: Vec::new(),
             dynamic_obstacles: Vec::new(),
+            trajectory_obstacles: Vec::new(),
             limits: config.limits,
             segments_per_window: config.segments_per_window,
             objective: config.objective,
@@ -221,6 +266,13 @@ impl Scenario {
                 growth_from: 0.0,
             };
             field.push_keepout(keepout, id);
+        }
+        for (index, o) in self.trajectory_obstacles.iter().enumerate() {
+            let id = ObstacleId {
+                kind: ObstacleKind::Trajectory,
+                index,
+            };
+            field.push_keepout(o.keepout(self.limits.segment_time), id);
         }
         field
     }

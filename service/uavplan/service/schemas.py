@@ -170,6 +170,16 @@ class WarmSegment(BaseModel):
     max_speed: NonNegLength | None = None
 
 
+class TrajectoryObstacle(Strict):
+    """Another aircraft's predicted flight: ``segments`` flown one after another from the first's
+    ``start_time`` (on the plan's segment grid), the last ``lap`` of them a closed lap repeated."""
+
+    segments: list[WarmSegment] = Field(min_length=1, max_length=MAX_BACKUP_SEGMENTS)
+    lap: Count = Field(default=0, ge=0, le=MAX_BACKUP_SEGMENTS)
+    radius: PositiveLength = Field(description="m to keep from it")
+    radius_growth: NonNegLength = Field(default=0.0, description="m/s, from the first segment's start")
+
+
 BudgetMs = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=3_600_000)]
 SamplesHz = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1000)]
 
@@ -190,6 +200,9 @@ class PlanRequest(Strict):
     goal: Point
     static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
     dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    trajectory_obstacles: list[TrajectoryObstacle] = Field(
+        default_factory=list, max_length=HARD_MAX_OBSTACLES, description="other aircraft's predicted flights"
+    )
     objective: Objective = DEFAULTS["objective"]
     limits: Limits = Field(default_factory=Limits)
     segments: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
@@ -273,6 +286,7 @@ class PlanRequest(Strict):
             "goal": d["goal"],
             "static_obstacles": d["static_obstacles"],
             "dynamic_obstacles": d["dynamic_obstacles"],
+            "trajectory_obstacles": d["trajectory_obstacles"],
             "objective": d["objective"],
             "limits": d["limits"],
             "segments": d["segments"],
@@ -299,6 +313,9 @@ class Scenario(Strict):
     start_velocity: Velocity | None = None
     static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
     dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    trajectory_obstacles: list[TrajectoryObstacle] = Field(
+        default_factory=list, max_length=HARD_MAX_OBSTACLES
+    )
     limits: Limits = Field(default_factory=Limits)
     segments_per_window: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
     objective: Objective = DEFAULTS["objective"]
@@ -323,7 +340,7 @@ class Scenario(Strict):
         return self.model_dump(exclude={"mode", "time_budget_ms", "samples_hz"}, exclude_none=True)
 
     def obstacle_count(self) -> int:
-        return len(self.static_obstacles) + len(self.dynamic_obstacles)
+        return len(self.static_obstacles) + len(self.dynamic_obstacles) + len(self.trajectory_obstacles)
 
 
 class MissionRequest(Scenario):
@@ -434,6 +451,9 @@ class FleetShared(Strict):
 
     static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
     dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
+    trajectory_obstacles: list[TrajectoryObstacle] = Field(
+        default_factory=list, max_length=HARD_MAX_OBSTACLES
+    )
     separation: PositiveLength = Field(
         default=DEFAULTS["separation"], description="m kept between any two aircraft, backups included"
     )
@@ -450,7 +470,7 @@ class FleetShared(Strict):
     time_budget_ms: BudgetMs | None = None
 
     def obstacle_count(self) -> int:
-        return len(self.static_obstacles) + len(self.dynamic_obstacles)
+        return len(self.static_obstacles) + len(self.dynamic_obstacles) + len(self.trajectory_obstacles)
 
     def core_doc(self) -> dict[str, Any]:
         """The core's fleet document (no service-only fields, no nulls)."""

@@ -321,6 +321,8 @@ pub fn run_fleet_window(
     let field = Scenario {
         static_obstacles: shared.static_obstacles.clone(),
         dynamic_obstacles: shared.dynamic_obstacles.clone(),
+        trajectory_obstacles: shared.trajectory_obstacles.clone(),
+        limits: shared.limits,
         ..Scenario::default()
     }
     .field();
