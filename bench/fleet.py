@@ -9,7 +9,8 @@ Two kinds of fleet, each on seeds that the fleet code was never tuned on (the te
   seed (radius and phase), so that the straight paths all meet in the middle;
 * **crossing**: N aircraft between random points of a square of tiled paper random fields (one
   seeded field per 100 m tile, about 42 static circles each), each trip at least half the square's
-  side.
+  side, its ends at least 10 m from every circle, and one that the aircraft flies to its goal when
+  planned alone (drawn again otherwise: the fleet is to test deconfliction, not the field's traps).
 
 For each fleet it reports arrival, the least separation (by the independent pairwise verifier,
 :mod:`bench.fleet_verifier`, backups included), obstacle and limit violations (by
@@ -79,21 +80,26 @@ def clear_point(
         return [float(p[0]), float(p[1])]
 
 
+def reachable_alone(start: list[float], goal: list[float], statics: list[dict[str, Any]]) -> bool:
+    doc = {"start": start, "goal": goal, "static_obstacles": statics}
+    return bool(uavplan.plan_mission(doc).to_dict()["status"] == "reached_goal")
+
+
 def crossing(n: int, seed: int) -> dict[str, Any]:
+    """Trips that a single aircraft flies alone (drawn again until it does): a fleet scenario tests
+    deconfliction, not a field's dead ends."""
     rng = np.random.default_rng(seed)
     tiles = max(1, math.ceil(math.sqrt(n / 4)))
     side = 100.0 * tiles
     statics = tiled_field(tiles, seed)
     starts: list[list[float]] = []
     goals: list[list[float]] = []
-    for _ in range(n):
+    while len(starts) < n:
         s = clear_point(rng, side, statics, starts)
-        while True:
-            g = clear_point(rng, side, statics, goals)
-            if math.dist(s, g) >= side / 2:
-                break
-        starts.append(s)
-        goals.append(g)
+        g = clear_point(rng, side, statics, goals)
+        if math.dist(s, g) >= side / 2 and reachable_alone(s, g, statics):
+            starts.append(s)
+            goals.append(g)
     aircraft = [
         {"id": f"c{i}", "start": s, "goal": g} for i, (s, g) in enumerate(zip(starts, goals, strict=True))
     ]

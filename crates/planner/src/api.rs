@@ -144,7 +144,6 @@ pub struct WindowRequestDoc {
     /// Circles moving at constant velocity, positioned at mission time 0.
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
     /// Other aircraft's predicted flights, on the window's segment grid.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// What the window minimises.
     pub objective: Objective,

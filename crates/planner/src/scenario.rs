@@ -109,7 +109,6 @@ pub struct Scenario {
     /// Circles moving at constant velocity from mission time 0.
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
     /// Other aircraft's predicted flights (see `TrajectoryObstacleDoc`).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,

@@ -87,7 +87,8 @@ fn pair_min(a: &Line, b: &Line) -> f64 {
         (0, _) => a.curves.len() as i64,
         (_, 0) => b.curves.len() as i64 + off,
         (la, lb) => {
-            let lap_start = ((a.curves.len() - la) as i64).max(b.curves.len() as i64 - lb as i64 + off);
+            let lap_start =
+                ((a.curves.len() - la) as i64).max(b.curves.len() as i64 - lb as i64 + off);
             lap_start + 2 * (la * lb / gcd(la, lb)) as i64
         }
     };
@@ -140,13 +141,19 @@ fn separated_under_failures(m: &FleetMission, fails: &dyn Fn(usize, usize) -> bo
         for b in a + 1..lines.len() {
             if let (Some(la), Some(lb)) = (&lines[a], &lines[b]) {
                 let d = pair_min(la, lb);
-                assert!(d >= SEPARATION - 1e-6, "aircraft {a} and {b} came within {d} m");
+                assert!(
+                    d >= SEPARATION - 1e-6,
+                    "aircraft {a} and {b} came within {d} m"
+                );
             }
         }
     }
     for (i, r) in result.members.iter().enumerate() {
         assert!(
-            !matches!(r.status, MemberStatus::NoSafePlan | MemberStatus::NotDeparted),
+            !matches!(
+                r.status,
+                MemberStatus::NoSafePlan | MemberStatus::NotDeparted
+            ),
             "aircraft {i}: {:?} {:?}",
             r.status,
             r.reason
@@ -159,14 +166,20 @@ fn separated_under_failures(m: &FleetMission, fails: &dyn Fn(usize, usize) -> bo
 fn a_swap_stays_separated_when_a_third_of_the_windows_fail() {
     let m = mission(&swap(8, 100.0), ObstacleField::default());
     let flew_on = separated_under_failures(&m, &|step, i| step > 0 && (step + i) % 3 == 0);
-    assert!(flew_on > 10, "the injected failures were flown on: {flew_on}");
+    assert!(
+        flew_on > 10,
+        "the injected failures were flown on: {flew_on}"
+    );
 }
 
 #[test]
 fn a_swap_stays_separated_when_every_window_of_a_step_fails() {
     let m = mission(&swap(12, 120.0), ObstacleField::default());
     let flew_on = separated_under_failures(&m, &|step, _| (4..=6).contains(&step) || step == 9);
-    assert!(flew_on >= 12 * 4, "every aircraft flew on in each failed step: {flew_on}");
+    assert!(
+        flew_on >= 12 * 4,
+        "every aircraft flew on in each failed step: {flew_on}"
+    );
 }
 
 #[test]
