@@ -106,8 +106,13 @@ def crossing(n: int, seed: int) -> dict[str, Any]:
     return {"name": f"crossing-{n}-{seed}", "aircraft": aircraft, "static_obstacles": statics}
 
 
-def violations(doc: dict[str, Any], answer: dict[str, Any]) -> int:
-    bad = 0
+def violations(doc: dict[str, Any], answer: dict[str, Any]) -> tuple[int, int]:
+    """Obstacle and limit violations of every aircraft's path and backup, by the independent
+    verifier, and apart from them the arrivals that end with the documented short last segment
+    (shorter and slower than ``min_length`` allows, when the goal is nearer than that and no
+    full-length arrival exists): only those two messages, only on an arrival's last segment."""
+    bad, short = 0, 0
+    lmin = float((doc.get("limits") or {}).get("min_length", 10.0))
     for a, spec in zip(answer["aircraft"], doc["aircraft"], strict=True):
         chain = a["segments"] + a["backup"]
         if not chain:
@@ -123,8 +128,16 @@ def violations(doc: dict[str, Any], answer: dict[str, Any]) -> int:
             check_start_time=False,
             check_speeds=True,
         )
-        bad += len(report.violations)
-    return bad
+        last = f"segment {len(chain) - 1} "
+        fallback = arrived and report.segment_lengths[-1] < lmin
+        exempt = [
+            v
+            for v in report.violations
+            if fallback and v.startswith(last) and ("arc length" in v or "slows to" in v)
+        ]
+        short += bool(exempt)
+        bad += len(report.violations) - len(exempt)
+    return bad, short
 
 
 def alone_conflicts(doc: dict[str, Any]) -> tuple[int, float]:
@@ -219,6 +232,7 @@ def run_one(doc: dict[str, Any]) -> dict[str, Any]:
     verdict = verify_fleet(answer["aircraft"], SEPARATION, DT, extra_periods=1)
     steps = np.array([s["wall_time_ms"] for s in answer["steps"]])
     conflicts, alone_min = alone_conflicts(doc)
+    bad, short_last = violations(doc, answer)
     return {
         "name": doc["name"],
         "aircraft": len(doc["aircraft"]),
@@ -226,7 +240,8 @@ def run_one(doc: dict[str, Any]) -> dict[str, Any]:
         "statuses": sorted({a["status"] for a in answer["aircraft"]}),
         "separation_losses": len(verdict.losses),
         "min_separation": verdict.min_separation,
-        "violations": violations(doc, answer),
+        "violations": bad,
+        "short_last_arrivals": short_last,
         "steps": len(steps),
         "step_ms_p50": float(np.median(steps)),
         "step_ms_p90": float(np.percentile(steps, 90)),
@@ -249,21 +264,24 @@ def render(res: dict[str, Any]) -> str:
         f"on {res['machine']} ({res['date']}); seeds from {res['first_seed']}, never tuned on. "
         "Step times are wall-clock on one core of a shared 2-core machine; the separation and "
         "violations are by the independent verifiers (`bench/fleet_verifier.py`, `bench/verifier.py`), "
-        "backups included. *Alone* plans each aircraft by itself (`uavplan.plan_mission`) on the same "
+        "backups included; an arrival that ends with the documented short last segment (the goal nearer than "
+        "`min_length` and no full-length arrival) is counted apart, as *short last*, not as a violation. "
+        "*Alone* plans each aircraft by itself (`uavplan.plan_mission`) on the same "
         "field and counts the pairs that then come closer than the separation.",
         "",
         f"Separation {SEPARATION:g} m, the planner's defaults otherwise.",
         "",
         "| fleet | aircraft | arrived | separation losses | least separation, m "
-        "| obstacle or limit violations "
+        "| obstacle or limit violations | short last "
         "| steps | step p50, ms | step p90, ms | step max, ms | window p50 per aircraft, ms "
         "| pairs in conflict alone | least separation alone, m |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['name']} | {r['aircraft']} | {r['arrived']} | {r['separation_losses']} | "
-            f"{r['min_separation']:.3f} | {r['violations']} | {r['steps']} | {r['step_ms_p50']:.1f} | "
+            f"{r['min_separation']:.3f} | {r['violations']} | {r['short_last_arrivals']} | {r['steps']} | "
+            f"{r['step_ms_p50']:.1f} | "
             f"{r['step_ms_p90']:.1f} | {r['step_ms_max']:.1f} | {r['per_aircraft_window_ms_p50']:.2f} | "
             f"{r['alone_conflicts']} | {r['alone_min_separation']:.3f} |"
         )

@@ -182,7 +182,7 @@ def test_fleet_windows_stepped_by_the_caller_stay_separated() -> None:
 
 
 def test_starved_fleet_windows_fly_on_their_commitments_and_stay_separated() -> None:
-    # Every window of steps 3 to 5 gets a budget too small to plan anything: each aircraft flies on
+    # Every window of steps 3 to 8 gets a budget too small to plan anything: each aircraft flies on
     # along its previous commitment, which the others had planned around.
     doc = swap(8, 100.0)
     request: dict[str, Any] = {
@@ -191,15 +191,16 @@ def test_starved_fleet_windows_fly_on_their_commitments_and_stay_separated() -> 
         ]
     }
     flew_on = 0
-    for step in range(8):
-        budget = {"time_budget_ms": 1e-6} if 3 <= step <= 5 else {}
+    for step in range(12):
+        # Six starved steps: past the plan's segments, into the backup and its lap.
+        budget = {"time_budget_ms": 1e-6} if 3 <= step <= 8 else {}
         answer = uavplan.plan_fleet_window({**request, **budget})
         flew_on += sum(a["status"] == "flew_on" for a in answer["aircraft"])
         assert all(a["status"] in ("planned", "flew_on") for a in answer["aircraft"]), step
         verdict = verify_fleet(answer["aircraft"], SEPARATION, DT, extra_periods=1)
         assert not verdict.losses, (step, verdict.losses)
         request = fly(answer, {k: v for k, v in request.items() if k != "time_budget_ms"})
-    assert flew_on >= 8 * 3 - 2  # (nearly) every window of the starved steps failed and flew on
+    assert flew_on >= 8 * 6 - 2  # (nearly) every window of the starved steps failed and flew on
 
 
 def growing_mover() -> dict[str, Any]:
@@ -208,41 +209,34 @@ def growing_mover() -> dict[str, Any]:
     return {"center": [30.0, -14.0], "radius": 3.0, "velocity": [0.0, 4.0], "radius_growth": 1.5}
 
 
-def test_a_growing_mover_is_cleared_at_every_instant() -> None:
-    mover = growing_mover()
-    state = {"position": [0.0, 0.0], "velocity": [12.0, 0.0], "time": 0.0}
-    result = uavplan.plan_window(state, [140.0, 0.0], dynamic_obstacles=[mover]).to_dict()
-    chain = result["segments"] + result["backup"]
-    worst = min(
+def worst_gap(chain: list[dict[str, Any]], m: dict[str, Any]) -> float:
+    """The least clearance of a chain of segment documents to a mover's grown radius."""
+    return min(
         growing_clearance(
             s["control_points"],
             s["start_time"],
             DT,
-            mover["center"],
-            mover["velocity"],
-            mover["radius"],
-            mover["radius_growth"],
+            m["center"],
+            m["velocity"],
+            m["radius"],
+            m["radius_growth"],
         )
         for s in chain
     )
+
+
+def test_a_growing_mover_is_cleared_at_every_instant() -> None:
+    mover = growing_mover()
+    state = {"position": [0.0, 0.0], "velocity": [12.0, 0.0], "time": 0.0}
+    result = uavplan.plan_window(state, [140.0, 0.0], dynamic_obstacles=[mover]).to_dict()
+    worst = worst_gap(result["segments"] + result["backup"], mover)
     assert worst >= -1e-9
     # The growth is what it planned around: the same window against the ungrown circle passes
     # inside the grown one.
     plain = uavplan.plan_window(
         state, [140.0, 0.0], dynamic_obstacles=[{**mover, "radius_growth": 0.0}]
     ).to_dict()
-    ungrown = min(
-        growing_clearance(
-            s["control_points"],
-            s["start_time"],
-            DT,
-            mover["center"],
-            mover["velocity"],
-            mover["radius"],
-            mover["radius_growth"],
-        )
-        for s in plain["segments"] + plain["backup"]
-    )
+    ungrown = worst_gap(plain["segments"] + plain["backup"], mover)
     assert ungrown < 0
 
 

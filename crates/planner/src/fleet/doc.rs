@@ -359,7 +359,11 @@ fn member_answer(id: String, s: &MemberStep, goal: Vec2) -> WindowMemberAnswerDo
     };
     let (segments, backup, lap, look_ahead, short_last, reached) = match &s.commitment {
         Some(c) => {
-            let (plan, backup) = c.chain().split_at(c.backup_from());
+            // The segment to fly next is always in `segments`, also once
+            // flying on has reached the backup.
+            let (plan, backup) = c
+                .chain()
+                .split_at(c.backup_from().clamp(1, c.chain().len()));
             let reached = c.lap_len() == 0
                 && c.chain()
                     .last()

@@ -6,7 +6,9 @@
 //! radius at the sub-curve's end, its largest there.
 
 use super::kind::{ConstraintKind, Context, Iterate, Tally, Trial};
-use super::obstacles::{hull_normal, triangle_closest_to_origin, HullRows, Obstacles};
+use super::obstacles::{
+    hull_normal, largest_move, triangle_closest_to_origin, HullRows, Obstacles,
+};
 use super::subproblem::Subproblem;
 use crate::bezier::{sub_curve_weights, QuadBezier};
 use crate::keepout::Keepout;
@@ -96,12 +98,7 @@ impl Keepouts {
     fn screened_out_violation(&self, cx: &Context, at: &Iterate, curves: &[QuadBezier]) -> f64 {
         // As for obstacles: only a step that left the trust region can
         // reach a screened-out pair.
-        let moved = curves
-            .iter()
-            .zip(&at.curves)
-            .flat_map(|(c, b)| (0..3).map(move |l| (c.p[l] - b.p[l]).amax()))
-            .fold(0.0, f64::max);
-        if moved < self.clear_move {
+        if largest_move(curves, at) < self.clear_move {
             return 0.0;
         }
         self.screened_out

@@ -65,6 +65,15 @@ struct ScreenedOut {
     obstacle: usize,
 }
 
+/// How far (∞-norm) any control point of `curves` moved from the iterate's.
+pub(super) fn largest_move(curves: &[QuadBezier], at: &Iterate) -> f64 {
+    curves
+        .iter()
+        .zip(&at.curves)
+        .flat_map(|(c, b)| (0..3).map(move |l| (c.p[l] - b.p[l]).amax()))
+        .fold(0.0, f64::max)
+}
+
 /// Closest point of the triangle (a, b, c) to the origin; zero if inside.
 pub(super) fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
     let area = cross(&(p[1] - p[0]), &(p[2] - p[0]));
@@ -171,12 +180,7 @@ impl Obstacles {
         // only a step the solver let out of it (or none at all) is checked
         // pair by pair; done always, it was a noticeable share of a
         // window's time.
-        let moved = curves
-            .iter()
-            .zip(&at.curves)
-            .flat_map(|(c, b)| (0..3).map(move |l| (c.p[l] - b.p[l]).amax()))
-            .fold(0.0, f64::max);
-        if moved < self.clear_move {
+        if largest_move(curves, at) < self.clear_move {
             return 0.0;
         }
         self.screened_out
