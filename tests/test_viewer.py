@@ -358,7 +358,7 @@ def test_fleet_page_plays_a_fleet_mission(page: object, server: str) -> None:
     pg.wait_for_selector("#status:has-text('arrived')")  # type: ignore[attr-defined]
     assert pg.locator("g.aircraft").count() == 6  # type: ignore[attr-defined]
     assert pg.locator("path.flown").count() == 6  # type: ignore[attr-defined]
-    label = pg.locator("text.closest-label").inner_text()  # type: ignore[attr-defined]
+    label = pg.locator("text.closest-label").text_content() or ""  # type: ignore[attr-defined]
     distance = float(label.split(" m")[0])
     assert distance >= 10.0 - 1e-3
     assert pg.locator("#status").inner_text() == "6 of 6 arrived."  # type: ignore[attr-defined]
