@@ -248,18 +248,8 @@ def test_a_mission_among_growing_movers_is_clear_of_every_grown_radius() -> None
     scenario = {"start": [0.0, 0.0], "goal": [100.0, 100.0], "dynamic_obstacles": movers}
     result = uavplan.plan_mission(scenario).to_dict()
     assert result["status"] == "reached_goal"
-    for s in result["segments"]:
-        for m in movers:
-            gap = growing_clearance(
-                s["control_points"],
-                s["start_time"],
-                DT,
-                m["center"],
-                m["velocity"],
-                m["radius"],
-                m["radius_growth"],
-            )
-            assert gap >= -1e-9
+    for m in movers:
+        assert worst_gap(result["segments"], m) >= -1e-9
 
 
 @pytest.fixture(scope="module")
