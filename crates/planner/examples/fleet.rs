@@ -1,7 +1,7 @@
 //! A fleet mission from the command line, for exploring and profiling:
 //! antipodal swaps of N aircraft on a circle, or a fleet mission document.
 //!
-//!     cargo run --release --example fleet -- swap 8 [RADIUS]
+//!     cargo run --release --example fleet -- swap 8 [RADIUS [MAX_STEPS]]
 //!     cargo run --release --example fleet -- FLEET.json
 //!
 //! Prints each aircraft's status and the fleet's closest approach and step
@@ -12,7 +12,7 @@ use planner::fleet::{plan_fleet_mission, FleetAircraft, FleetMission};
 use planner::horizon::PlannerConfig;
 use planner::{ObstacleField, Vec2};
 
-fn swap(n: usize, radius: f64) -> FleetMission {
+fn swap(n: usize, radius: f64, max_steps: Option<usize>) -> FleetMission {
     let aircraft = (0..n)
         .map(|i| {
             let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
@@ -31,7 +31,7 @@ fn swap(n: usize, radius: f64) -> FleetMission {
         aircraft,
         field: ObstacleField::default(),
         separation: 10.0,
-        max_steps: None,
+        max_steps,
     }
 }
 
@@ -40,7 +40,11 @@ fn main() {
     let kind = args.first().map_or("swap", |s| s.as_str());
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(8);
     let mission = match kind {
-        "swap" => swap(n, args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100.0)),
+        "swap" => swap(
+            n,
+            args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100.0),
+            args.get(3).and_then(|s| s.parse().ok()),
+        ),
         path => {
             let text = std::fs::read_to_string(path).expect("a fleet mission document");
             let doc: serde_json::Value = serde_json::from_str(&text).expect("JSON");
@@ -58,6 +62,14 @@ fn main() {
             m.waited,
             m.reason.clone().unwrap_or_default()
         );
+    }
+    if std::env::var_os("FLEET_STEPS").is_some() {
+        for s in &result.steps {
+            println!(
+                "step {:3} t {:5.1} active {:3} planned {:3} flew_on {:3} {:8.1} ms",
+                s.index, s.time, s.active, s.planned, s.flew_on, s.wall_time_ms
+            );
+        }
     }
     let mut times: Vec<f64> = result.steps.iter().map(|s| s.wall_time_ms).collect();
     times.sort_by(f64::total_cmp);

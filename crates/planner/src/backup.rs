@@ -36,6 +36,7 @@ use crate::horizon::{PlannerConfig, Segment, State};
 use crate::keepout::{Flight, Keepout};
 use crate::limits::Limits;
 use crate::obstacles::{Obstacle, ObstacleField};
+use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::time::Instant;
 
@@ -244,8 +245,24 @@ pub struct Patterns {
 }
 
 impl Patterns {
-    /// The patterns of `limits`.
+    /// The patterns of `limits`. They depend on the limits alone, and every
+    /// window asks for them several times (for its field of view, its
+    /// settings' check and its backups), as does every aircraft of a fleet
+    /// with the same limits; so each thread remembers the last ones built.
     pub fn new(limits: &Limits) -> Patterns {
+        thread_local! {
+            static LAST: RefCell<Option<Patterns>> = const { RefCell::new(None) };
+        }
+        LAST.with(|last| {
+            let mut last = last.borrow_mut();
+            match last.as_ref().filter(|p| p.limits == *limits) {
+                Some(p) => p.clone(),
+                None => last.insert(Patterns::build(limits)).clone(),
+            }
+        })
+    }
+
+    fn build(limits: &Limits) -> Patterns {
         let rows = (3..=MAX_SIDES)
             .filter_map(|n| {
                 let h = PI / n as f64;

@@ -44,12 +44,32 @@ pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> PlanError
     }
 }
 
-pub(crate) fn require_finite(field: &str, value: f64) -> Result<(), PlanError> {
+/// A document path for an error message, built only when there is an
+/// error: every window validates every obstacle and keep-out it is given,
+/// and a fleet window is given every other aircraft's flight, so formatting
+/// each one's path up front would cost more than the checks themselves.
+pub(crate) trait FieldName {
+    fn name(self) -> String;
+}
+
+impl FieldName for &str {
+    fn name(self) -> String {
+        self.to_string()
+    }
+}
+
+impl<F: FnOnce() -> String> FieldName for F {
+    fn name(self) -> String {
+        self()
+    }
+}
+
+pub(crate) fn require_finite(field: impl FieldName, value: f64) -> Result<(), PlanError> {
     if value.is_finite() {
         Ok(())
     } else {
         Err(invalid(
-            field,
+            field.name(),
             format!("must be a finite number, got {value}"),
         ))
     }
@@ -64,10 +84,13 @@ pub(crate) fn require_positive(field: &str, value: f64) -> Result<(), PlanError>
     }
 }
 
-pub(crate) fn require_finite_point(field: &str, p: &crate::Vec2) -> Result<(), PlanError> {
+pub(crate) fn require_finite_point(
+    field: impl FieldName,
+    p: &crate::Vec2,
+) -> Result<(), PlanError> {
     if p.x.is_finite() && p.y.is_finite() {
         Ok(())
     } else {
-        Err(invalid(field, "coordinates must be finite numbers"))
+        Err(invalid(field.name(), "coordinates must be finite numbers"))
     }
 }

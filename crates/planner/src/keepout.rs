@@ -34,6 +34,7 @@
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
+use crate::obstacles::ObstacleId;
 use crate::PlanError;
 use std::sync::Arc;
 
@@ -93,18 +94,15 @@ impl Flight {
     /// slot `from` on (its laps repeat the same points), hence its path.
     fn bounding_disk(&self, from: usize) -> (Vec2, f64) {
         let from = from.min(self.lap_from().min(self.curves.len().saturating_sub(1)));
-        let points: Vec<Vec2> = self.curves[from..]
-            .iter()
-            .flat_map(|c| c.p.iter().copied())
-            .collect();
-        if points.is_empty() {
+        // Walked twice rather than collected: every window asks this of
+        // every other aircraft in a fleet.
+        let points = || self.curves[from..].iter().flat_map(|c| c.p.iter());
+        let count = 3 * self.curves[from..].len();
+        if count == 0 {
             return (Vec2::zeros(), f64::NEG_INFINITY);
         }
-        let centre = points.iter().sum::<Vec2>() / points.len() as f64;
-        let reach = points
-            .iter()
-            .map(|p| (p - centre).norm())
-            .fold(0.0, f64::max);
+        let centre = points().sum::<Vec2>() / count as f64;
+        let reach = points().map(|p| (p - centre).norm()).fold(0.0, f64::max);
         (centre, reach)
     }
 }
@@ -281,19 +279,20 @@ impl Keepout {
 
     /// Refuses a disc that is not a disc: non-finite numbers, a radius not
     /// above 0, a radius that shrinks, or a flight without segments.
-    pub(crate) fn validate(&self, field: &str) -> Result<(), PlanError> {
-        require_finite(&format!("{field}.radius"), self.radius)?;
-        require_finite(&format!("{field}.radius_growth"), self.radius_growth)?;
-        require_finite(&format!("{field}.growth_from"), self.growth_from)?;
+    pub(crate) fn validate(&self, id: ObstacleId) -> Result<(), PlanError> {
+        let at = |leaf: &str| format!("{}.{leaf}", id.field());
+        require_finite(|| at("radius"), self.radius)?;
+        require_finite(|| at("radius_growth"), self.radius_growth)?;
+        require_finite(|| at("growth_from"), self.growth_from)?;
         if self.radius <= 0.0 {
             return Err(invalid(
-                format!("{field}.radius"),
+                at("radius"),
                 format!("must be > 0, got {}", self.radius),
             ));
         }
         if self.radius_growth < 0.0 {
             return Err(invalid(
-                format!("{field}.radius_growth"),
+                at("radius_growth"),
                 format!(
                     "must be ≥ 0 (a keep-out radius never shrinks), got {}",
                     self.radius_growth
@@ -302,10 +301,10 @@ impl Keepout {
         }
         match &self.track {
             Track::Linear { center, velocity } => {
-                require_finite_point(&format!("{field}.center"), center)?;
-                require_finite_point(&format!("{field}.velocity"), velocity)
+                require_finite_point(|| at("center"), center)?;
+                require_finite_point(|| at("velocity"), velocity)
             }
-            Track::Flight(f) => validate_flight(field, f),
+            Track::Flight(f) => validate_flight(id, f),
         }
     }
 
@@ -313,7 +312,12 @@ impl Keepout {
     /// from `time` with segments of `dt`: without it, a segment of the
     /// window would meet two of the flight's, and the exact difference of
     /// `clearance` would not apply.
-    pub(crate) fn validate_grid(&self, field: &str, time: f64, dt: f64) -> Result<(), PlanError> {
+    pub(crate) fn validate_grid(
+        &self,
+        id: ObstacleId,
+        time: f64,
+        dt: f64,
+    ) -> Result<(), PlanError> {
         let Track::Flight(f) = &self.track else {
             return Ok(());
         };
@@ -321,7 +325,7 @@ impl Keepout {
         let steps = (time - f.start_time) / dt;
         if !same_dt || (steps - steps.round()).abs() > 1e-6 {
             return Err(invalid(
-                format!("{field}.start_time"),
+                format!("{}.start_time", id.field()),
                 format!(
                     "the flight (start {} s, segments of {} s) must share the window's segment grid (from {time} s, segments of {dt} s)",
                     f.start_time, f.segment_time
@@ -400,18 +404,19 @@ impl Keepout {
     }
 }
 
-fn validate_flight(field: &str, f: &Flight) -> Result<(), PlanError> {
-    require_finite(&format!("{field}.start_time"), f.start_time)?;
-    require_finite(&format!("{field}.segment_time"), f.segment_time)?;
+fn validate_flight(id: ObstacleId, f: &Flight) -> Result<(), PlanError> {
+    let at = |leaf: &str| format!("{}.{leaf}", id.field());
+    require_finite(|| at("start_time"), f.start_time)?;
+    require_finite(|| at("segment_time"), f.segment_time)?;
     if f.segment_time <= 0.0 || f.curves.is_empty() || f.lap_len > f.curves.len() {
         return Err(invalid(
-            field.to_string(),
+            id.field(),
             "a flight needs Δt > 0, at least one segment and a lap no longer than its segments",
         ));
     }
     for (i, c) in f.curves.iter().enumerate() {
         for p in &c.p {
-            require_finite_point(&format!("{field}.segments[{i}].control_points"), p)?;
+            require_finite_point(|| at(&format!("segments[{i}].control_points")), p)?;
         }
     }
     Ok(())

@@ -121,13 +121,13 @@ impl Obstacle {
     }
 
     pub(crate) fn validate(&self, id: ObstacleId) -> Result<(), PlanError> {
-        let f = id.field();
-        require_finite_point(&format!("{f}.center"), &self.center)?;
-        require_finite_point(&format!("{f}.velocity"), &self.velocity)?;
-        require_finite(&format!("{f}.radius"), self.radius)?;
+        let at = |leaf: &str| format!("{}.{leaf}", id.field());
+        require_finite_point(|| at("center"), &self.center)?;
+        require_finite_point(|| at("velocity"), &self.velocity)?;
+        require_finite(|| at("radius"), self.radius)?;
         if self.radius <= 0.0 {
             return Err(invalid(
-                format!("{f}.radius"),
+                at("radius"),
                 format!("must be > 0, got {}", self.radius),
             ));
         }
@@ -192,7 +192,7 @@ impl ObstacleField {
             o.validate(*id)?;
         }
         for (k, id) in self.keepouts.iter().zip(&self.keepout_ids) {
-            k.validate(&id.field())?;
+            k.validate(*id)?;
         }
         Ok(())
     }
@@ -201,7 +201,7 @@ impl ObstacleField {
     /// segments of `dt` (see `Keepout::validate_grid`).
     pub(crate) fn validate_grid(&self, time: f64, dt: f64) -> Result<(), PlanError> {
         for (k, id) in self.keepouts.iter().zip(&self.keepout_ids) {
-            k.validate_grid(&id.field(), time, dt)?;
+            k.validate_grid(*id, time, dt)?;
         }
         Ok(())
     }

@@ -196,3 +196,66 @@ fn crossings_among_statics_stay_separated_when_high_priority_windows_fail() {
     // Priority 2 (every third aircraft) fails every other step.
     separated_under_failures(&m, &|step, i| i % 3 == 2 && step % 2 == 1);
 }
+
+/// A goal inside a closed ring of circles: no way in, so a mission stalls
+/// and holds.
+fn walled_in_goal() -> Scenario {
+    let mut s = Scenario {
+        goal: [80.0, 80.0],
+        ..Scenario::default()
+    };
+    s.static_obstacles = (0..28)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 28.0;
+            planner::scenario::StaticObstacleDoc {
+                center: [80.0 + 16.0 * a.cos(), 80.0 + 16.0 * a.sin()],
+                radius: 2.5,
+            }
+        })
+        .collect();
+    s
+}
+
+/// A fleet of one is a single mission: the same map memory, corridor
+/// re-routing and stall rule, so it flies the same segments and ends the
+/// same way, on open fields, on traps that need a re-route, on a narrow gap,
+/// and on a goal it cannot reach, where it holds.
+#[test]
+fn a_fleet_of_one_flies_what_the_single_mission_flies() {
+    let mut scenarios: Vec<Scenario> = (1..=4).map(Scenario::paper_random).collect();
+    scenarios.extend(Scenario::trap_set());
+    scenarios.push(Scenario::wall_with_gap(4.0));
+    scenarios.push(walled_in_goal());
+    let mut holding = 0;
+    for (k, s) in scenarios.iter().enumerate() {
+        let single = s.mission();
+        let alone = planner::mission::plan_mission(&single, None).expect("valid mission");
+        let fleet = FleetMission {
+            aircraft: vec![FleetAircraft {
+                start: single.start,
+                start_velocity: single.start_velocity,
+                goal: single.goal,
+                priority: 0,
+                altitude: None,
+                config: single.config,
+            }],
+            field: single.field.clone(),
+            separation: SEPARATION,
+            max_steps: Some(single.step_budget()),
+        };
+        let member = plan_fleet_mission(&fleet, None, &|_, _| false)
+            .expect("valid fleet")
+            .members
+            .remove(0);
+        let expected = match alone.status {
+            planner::mission::MissionStatus::ReachedGoal => MemberStatus::ReachedGoal,
+            planner::mission::MissionStatus::Holding => MemberStatus::Holding,
+            other => panic!("scenario {k}: the single mission ended {other:?}"),
+        };
+        holding += usize::from(expected == MemberStatus::Holding);
+        assert_eq!(member.status, expected, "scenario {k}: {:?}", member.reason);
+        assert_eq!(member.segments, alone.segments, "scenario {k}");
+    }
+    // The set must exercise the stall rule, not only arrivals.
+    assert!(holding > 0, "no scenario ended holding");
+}

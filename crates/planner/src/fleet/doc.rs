@@ -315,6 +315,7 @@ pub fn run_fleet_window(
                     .as_ref()
                     .map(|p| previous(i, p, dt))
                     .transpose()?,
+                holding: false,
             })
         })
         .collect::<Result<_, PlanError>>()?;
@@ -330,6 +331,7 @@ pub fn run_fleet_window(
         members: &members,
         field: &field,
         separation: split.separation,
+        guides: &[],
         guide_cache: Some(guides),
         deadline: crate::api::deadline(shared.time_budget_ms)?,
         fails: &|_| false,

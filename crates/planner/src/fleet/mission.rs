@@ -5,9 +5,10 @@
 use super::{plan_fleet_window, FleetWindow, Member, Outcome};
 use crate::bezier::Vec2;
 use crate::guidance::GuideCache;
+use crate::guidance::GuideMap;
 use crate::horizon::{PlannerConfig, Segment, State};
 use crate::keepout::Flight;
-use crate::mission::{Committed, Mission, MissionMetrics};
+use crate::mission::{Committed, MapMemory, Mission, MissionMetrics, StuckDetector, StuckSettings};
 use crate::obstacles::ObstacleField;
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
@@ -133,31 +134,64 @@ pub struct FleetMissionResult {
     pub wall_time_ms: f64,
 }
 
-/// One aircraft in flight.
-struct Flying {
+/// One aircraft in flight. Like a single mission (`MissionRun`), it
+/// remembers the static obstacles it has seen and guides itself around
+/// them, and gives up a corridor it cannot get through; when it stops
+/// making progress for good it holds, and stays traffic.
+struct Flying<'m> {
     state: State,
     previous: Option<Committed>,
     flown: Vec<Segment>,
+    memory: MapMemory<'m>,
+    stuck: StuckDetector,
+    /// Why it gave up making progress, once it did: it then flies on along
+    /// its holding pattern without planning.
+    holding: Option<String>,
     ended: Option<(MemberStatus, Option<String>)>,
     planned: usize,
     flew_on: usize,
     waited: usize,
 }
 
-impl Flying {
-    fn new(a: &FleetAircraft) -> Self {
+impl<'m> Flying<'m> {
+    fn new(alone: &'m Mission, deadline: Option<Instant>) -> Self {
         Flying {
             state: State {
-                position: a.start,
-                velocity: a.start_velocity,
+                position: alone.start,
+                velocity: alone.start_velocity,
                 time: 0.0,
             },
             previous: None,
             flown: Vec::new(),
+            memory: MapMemory::new(alone, deadline),
+            stuck: StuckDetector::new(StuckSettings::for_config(&alone.config)),
+            holding: None,
             ended: None,
             planned: 0,
             flew_on: 0,
             waited: 0,
+        }
+    }
+
+    /// Still flying (or waiting to depart), and still trying to get there.
+    fn trying(&self) -> bool {
+        self.ended.is_none() && self.holding.is_none()
+    }
+
+    /// Takes in what is in view before its window.
+    fn observe(&mut self) {
+        if self.holding.is_none() && self.memory.observe(&self.state) {
+            let d = self.memory.distance_to_go(self.state.position);
+            self.stuck.map_grew(d);
+        }
+    }
+
+    /// Judges progress after a segment flown.
+    fn judge_progress(&mut self) {
+        if self.holding.is_none() {
+            self.holding = self
+                .stuck
+                .after_segment(&mut self.memory, self.state.position);
         }
     }
 
@@ -193,11 +227,16 @@ pub fn plan_fleet_mission(
 ) -> Result<FleetMissionResult, PlanError> {
     let began = Instant::now();
     let n = mission.aircraft.len();
-    let mut flying: Vec<Flying> = mission.aircraft.iter().map(Flying::new).collect();
+    let alone: Vec<Mission> = mission
+        .aircraft
+        .iter()
+        .map(|a| alone(a, &mission.field))
+        .collect();
+    let mut flying: Vec<Flying> = alone.iter().map(|m| Flying::new(m, deadline)).collect();
     let guides = GuideCache::new(n.max(16), 5_000);
     let mut steps = Vec::new();
     for index in 0..step_budget(mission) {
-        if flying.iter().all(|f| f.ended.is_some()) {
+        if !flying.iter().any(Flying::trying) {
             break;
         }
         if deadline.is_some_and(|d| Instant::now() >= d) {
@@ -219,6 +258,7 @@ pub fn plan_fleet_mission(
                 MemberStatus::NotDeparted,
                 Some("no first plan was found".into()),
             ),
+            (Some(_), _) if f.holding.is_some() => (MemberStatus::Holding, f.holding.clone()),
             (Some(_), true) => (
                 MemberStatus::Holding,
                 Some("the step budget ran out while it held".into()),
@@ -229,7 +269,7 @@ pub fn plan_fleet_mission(
             ),
         });
     }
-    Ok(finish(mission, flying, steps, began))
+    Ok(finish(mission, &alone, flying, steps, began))
 }
 
 /// Steps before a fleet mission gives up: as for one mission, from the
@@ -259,6 +299,9 @@ fn fleet_step(
     let active: Vec<usize> = (0..flying.len())
         .filter(|&i| flying[i].ended.is_none())
         .collect();
+    for &i in &active {
+        flying[i].observe();
+    }
     let members: Vec<Member> = active
         .iter()
         .map(|&i| {
@@ -270,14 +313,20 @@ fn fleet_step(
                 altitude: a.altitude,
                 config: a.config,
                 previous: flying[i].previous.clone(),
+                holding: flying[i].holding.is_some(),
             }
         })
+        .collect();
+    let own_guides: Vec<Option<&GuideMap>> = active
+        .iter()
+        .map(|&i| flying[i].memory.guide.as_ref())
         .collect();
     let window_fails = |k: usize| fails(index, active[k]);
     let results = plan_fleet_window(&FleetWindow {
         members: &members,
         field: &mission.field,
         separation: mission.separation,
+        guides: &own_guides,
         guide_cache: Some(guides),
         deadline,
         fails: &window_fails,
@@ -305,6 +354,7 @@ fn fleet_step(
                 if f.fly(c, goal) {
                     f.ended = Some((MemberStatus::ReachedGoal, None));
                 }
+                f.judge_progress();
             }
             (Outcome::FlewOn, Some(c)) => {
                 report.flew_on += 1;
@@ -312,6 +362,7 @@ fn fleet_step(
                 if f.fly(c, goal) {
                     f.ended = Some((MemberStatus::ReachedGoal, None));
                 }
+                f.judge_progress();
             }
             (Outcome::Waiting, _) => {
                 report.waiting += 1;
@@ -352,6 +403,7 @@ fn whole_flight(f: &Flying) -> Option<Flight> {
 
 fn finish(
     mission: &FleetMission,
+    alone: &[Mission],
     flying: Vec<Flying>,
     steps: Vec<StepReport>,
     began: Instant,
@@ -381,8 +433,8 @@ fn finish(
     }
     let members = flying
         .into_iter()
-        .zip(&mission.aircraft)
-        .map(|(f, a)| member_result(f, a, &mission.field))
+        .zip(alone)
+        .map(|(f, a)| member_result(f, a))
         .collect();
     FleetMissionResult {
         members,
@@ -392,15 +444,20 @@ fn finish(
     }
 }
 
-fn member_result(f: Flying, a: &FleetAircraft, field: &ObstacleField) -> MemberResult {
-    let alone = Mission {
+/// Aircraft `a` as a mission of its own: what its map memory remembers and
+/// its metrics are measured against.
+fn alone(a: &FleetAircraft, field: &ObstacleField) -> Mission {
+    Mission {
         start: a.start,
         goal: a.goal,
         start_velocity: a.start_velocity,
         field: field.clone(),
         config: a.config,
         max_steps: None,
-    };
+    }
+}
+
+fn member_result(f: Flying, alone: &Mission) -> MemberResult {
     let (status, reason) = f
         .ended
         .clone()

@@ -45,7 +45,7 @@ pub use mission::{
 use crate::backup::still_clear;
 use crate::bezier::Vec2;
 use crate::error::{invalid, require_finite, require_finite_point};
-use crate::guidance::GuideCache;
+use crate::guidance::{GuideCache, GuideMap};
 use crate::horizon::{plan_window_accounted, PlannerConfig, State, WindowPlan, WindowRequest};
 use crate::keepout::Keepout;
 use crate::mission::Committed;
@@ -72,6 +72,10 @@ pub struct Member {
     /// What it was committed to when this step began, its first segment
     /// the one flown last (ending at `state`); `None` before it departs.
     pub previous: Option<Committed>,
+    /// It has given up making progress (its mission holds): it keeps to
+    /// its commitment, its holding pattern, without planning, and stays
+    /// everyone else's traffic.
+    pub holding: bool,
 }
 
 /// What became of one aircraft in a fleet window.
@@ -115,6 +119,10 @@ pub struct FleetWindow<'a> {
     pub field: &'a ObstacleField,
     /// The least distance between any two aircraft, m.
     pub separation: f64,
+    /// Each aircraft's own guide (its mission's map memory), index for
+    /// index; an aircraft without one has its window's guide from
+    /// `guide_cache`, built around every shared static obstacle.
+    pub guides: &'a [Option<&'a GuideMap>],
     /// Where the windows keep the guides they build.
     pub guide_cache: Option<&'a GuideCache>,
     /// When every window stops trying starts.
@@ -146,7 +154,7 @@ fn validate(w: &FleetWindow) -> Result<(), PlanError> {
                 "must be true: a fleet is deconflicted through every aircraft's backup",
             ));
         }
-        require_finite_point(&at("goal"), &m.goal)?;
+        require_finite_point(|| at("goal"), &m.goal)?;
         let (dt, dt0) = (
             m.config.limits.segment_time,
             first.config.limits.segment_time,
@@ -260,7 +268,7 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
         goal: m.goal,
         field,
         config: &m.config,
-        guide: None,
+        guide: w.guides.get(i).copied().flatten(),
         guide_cache: w.guide_cache,
         warm_start: m
             .previous
@@ -269,7 +277,11 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             .filter(|rest| !rest.is_empty()),
         deadline: w.deadline,
     };
-    let planned = if (w.fails)(i) {
+    let planned = if m.holding {
+        Err(PlanError::Infeasible {
+            reason: "holding: its mission gave up making progress".into(),
+        })
+    } else if (w.fails)(i) {
         Err(PlanError::Infeasible {
             reason: "failure injected".into(),
         })

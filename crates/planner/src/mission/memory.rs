@@ -10,7 +10,7 @@ use std::time::Instant;
 /// What the aircraft has seen so far: every static obstacle that has come
 /// into view, and the guide built around them (with shortest-path guidance).
 /// The guide is rebuilt only when something new appears.
-pub(super) struct MapMemory<'m> {
+pub(crate) struct MapMemory<'m> {
     mission: &'m Mission,
     seen: Vec<bool>,
     /// Corridors given up by re-routing: circles in the guide only, never

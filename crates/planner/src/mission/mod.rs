@@ -11,6 +11,8 @@ mod stuck;
 
 pub use committed::Committed;
 pub use full_knowledge::plan_full_knowledge;
+pub(crate) use memory::MapMemory;
+pub(crate) use stuck::StuckDetector;
 pub use stuck::StuckSettings;
 
 use crate::bezier::{QuadBezier, Vec2};
@@ -199,7 +201,10 @@ impl Mission {
         Ok(())
     }
 
-    fn step_budget(&self) -> usize {
+    /// Windows the mission may take before it gives up: `max_steps`, or by
+    /// default four times the straight-line distance in shortest segments,
+    /// and 40 more.
+    pub fn step_budget(&self) -> usize {
         self.max_steps.unwrap_or_else(|| {
             let d = (self.goal - self.start).norm();
             (4.0 * d / self.config.limits.min_length).ceil() as usize + 40

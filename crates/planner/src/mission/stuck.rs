@@ -63,7 +63,7 @@ impl StuckSettings {
 }
 
 /// Progress toward the goal, window by window.
-pub(super) struct StuckDetector {
+pub(crate) struct StuckDetector {
     settings: StuckSettings,
     /// The least distance to go so far, judged against the map as it is.
     best_distance: f64,
