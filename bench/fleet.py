@@ -28,6 +28,7 @@ import argparse
 import json
 import math
 import platform
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -260,7 +261,7 @@ def render(res: dict[str, Any]) -> str:
     lines = [
         "# Fleet benchmark",
         "",
-        "Written by `python -m bench.fleet --markdown docs/fleet.md --json docs/fleet.json` "
+        f"Written by `{res['command']}` "
         f"on {res['machine']} ({res['date']}); seeds from {res['first_seed']}, never tuned on. "
         "Step times are wall-clock on one core of a shared 2-core machine; the separation and "
         "violations are by the independent verifiers (`bench/fleet_verifier.py`, `bench/verifier.py`), "
@@ -317,8 +318,8 @@ def render(res: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.fleet", description=__doc__.splitlines()[0])
-    parser.add_argument("--swaps", default="8,16,32", help="swap fleet sizes")
-    parser.add_argument("--crossings", default="8,25,50,100", help="crossing fleet sizes")
+    parser.add_argument("--swaps", default="8,16,32,64,100", help="swap fleet sizes")
+    parser.add_argument("--crossings", default="8,16,32,64", help="crossing fleet sizes")
     parser.add_argument("--seeds", type=int, default=2, help="fleets of each size")
     parser.add_argument("--first-seed", type=int, default=1001)
     parser.add_argument("--growth-fields", type=int, default=30, help="paper fields with growing movers")
@@ -336,6 +337,7 @@ def main(argv: list[str] | None = None) -> int:
     growth = growth_study(args.first_seed, args.growth_fields)
     print(json.dumps(growth), flush=True)
     res = {
+        "command": " ".join(["python -m bench.fleet", *(sys.argv[1:] if argv is None else argv)]),
         "growth": growth,
         "machine": f"{platform.machine()} {platform.system()}, {platform.python_version()}",
         "date": time.strftime("%Y-%m-%d"),

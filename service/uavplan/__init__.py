@@ -5,6 +5,8 @@ that turns Python values into the core's documents. The results
 (``WindowResult``, ``MissionResult``, with numpy getters, and the
 ``PlannedPath`` that each result is and its ``backup`` is) and the exceptions
 are the core's own classes. Units: metres, seconds, m/s, joules.
+``export`` writes a mission in the airspace's formats (GeoJSON, QGroundControl, WPL, ASTM
+F3548), in WGS84 from a named origin (:mod:`uavplan.airspace`).
 """
 
 from __future__ import annotations
@@ -34,11 +36,15 @@ from uavplan._core import (
     SolverError,
     WindowResult,
 )
+from uavplan.airspace import GeoFrame, GeoInputError
+from uavplan.airspace import export_mission as export
 
 __all__ = [
     "Aircraft",
     "DeadlineError",
     "DynamicObstacle",
+    "GeoFrame",
+    "GeoInputError",
     "InfeasibleError",
     "InvalidInputError",
     "Limits",
@@ -51,6 +57,7 @@ __all__ = [
     "StaticObstacle",
     "WindowResult",
     "defaults",
+    "export",
     "plan_fleet_mission",
     "plan_fleet_window",
     "plan_full_knowledge",

@@ -193,6 +193,42 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     return EXIT_OK if arrived else EXIT_NOT_REACHED
 
 
+def _origin(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not LAT,LON[,ALT]: {text!r}") from None
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"not LAT,LON[,ALT]: {text!r}")
+    return values
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    import uavplan
+
+    try:
+        result = _load(args.result)
+        statics = _load(args.scenario).get("static_obstacles", []) if args.scenario else []
+        settings = {"altitude": args.altitude, "tolerance": args.tolerance}
+        text = uavplan.export(
+            result,
+            args.format,
+            origin=args.origin,
+            start_time=args.start_time,
+            static_obstacles=statics,
+            **settings,
+        )
+    except (_Invalid, uavplan.GeoInputError) as e:
+        print(f"uavplan export: invalid input: {e.field}: {e.reason}", file=sys.stderr)
+        return EXIT_INVALID
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out} ({args.format})", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
 def cmd_scenario(args: argparse.Namespace) -> int:
     import uavplan
     from uavplan import scenarios
@@ -269,6 +305,17 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--out", default=None, help="write the full result JSON here")
     fl.add_argument("--time-budget-ms", type=_positive, default=None, help="wall-clock budget of the mission")
     fl.set_defaults(func=cmd_fleet)
+
+    ex = sub.add_parser("export", help="write a planned mission in an airspace format, in WGS84")
+    ex.add_argument("result", help="a mission result JSON (uavplan plan --out), '-' = stdin")
+    ex.add_argument("--format", required=True, choices=("geojson", "qgc-plan", "wpl", "f3548"))
+    ex.add_argument("--origin", required=True, type=_origin, help="LAT,LON[,ALT] of the local frame's origin")
+    ex.add_argument("--start-time", default=None, help="RFC 3339 time of mission time 0 (f3548 needs it)")
+    ex.add_argument("--altitude", type=float, default=50.0, help="flight height above the origin, m")
+    ex.add_argument("--tolerance", type=_positive, default=0.5, help="polyline-to-curve distance, m")
+    ex.add_argument("--scenario", default=None, help="the scenario JSON, for its no-fly circles")
+    ex.add_argument("--out", default=None, help="write here rather than to stdout")
+    ex.set_defaults(func=cmd_export)
 
     sc = sub.add_parser("scenario", help="write a scenario document")
     sc.add_argument("--seed", type=int, default=1)
