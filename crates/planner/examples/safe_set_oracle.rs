@@ -39,6 +39,7 @@ fn main() {
             let check = BackupCheck {
                 obstacles: &mission.field.obstacles,
                 keepouts: &[],
+                zones: &[],
                 sensed: Sensed {
                     centre: path[i].p[0],
                     radius: sensed_radius,

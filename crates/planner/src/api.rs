@@ -16,7 +16,9 @@ use crate::mission::{
 };
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
-use crate::scenario::{DynamicObstacleDoc, Scenario, StaticObstacleDoc, TrajectoryObstacleDoc};
+use crate::scenario::{
+    DynamicObstacleDoc, NoFlyZoneDoc, Scenario, StaticObstacleDoc, TrajectoryObstacleDoc,
+};
 use crate::{Aircraft, Guidance, Limits, PlanError};
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -145,6 +147,9 @@ pub struct WindowRequestDoc {
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
     /// Other aircraft's predicted flights, on the window's segment grid.
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
+    /// Convex polygons that never move.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub no_fly_zones: Vec<NoFlyZoneDoc>,
     /// What the window minimises.
     pub objective: Objective,
     /// Segment duration, length (hence speed) and turn-radius limits.
@@ -201,6 +206,7 @@ impl Default for WindowRequestDoc {
             static_obstacles: Vec::new(),
             dynamic_obstacles: Vec::new(),
             trajectory_obstacles: Vec::new(),
+            no_fly_zones: Vec::new(),
             objective: c.objective,
             limits: c.limits,
             segments: c.segments_per_window,
@@ -448,6 +454,7 @@ pub fn run_window(
         static_obstacles: doc.static_obstacles.clone(),
         dynamic_obstacles: doc.dynamic_obstacles.clone(),
         trajectory_obstacles: doc.trajectory_obstacles.clone(),
+        no_fly_zones: doc.no_fly_zones.clone(),
         limits: doc.limits,
         ..Scenario::default()
     };

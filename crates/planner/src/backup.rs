@@ -30,12 +30,13 @@
 //! which shares no code with the construction.
 
 use crate::bezier::{QuadBezier, Vec2};
-use crate::check::{check_chain, check_keepouts, Tolerance};
+use crate::check::{check_chain, check_keepouts, check_zones, Tolerance, Verdict};
 use crate::guidance::GuideMap;
 use crate::horizon::{PlannerConfig, Segment, State};
 use crate::keepout::{Flight, Keepout};
 use crate::limits::Limits;
 use crate::obstacles::{Obstacle, ObstacleField};
+use crate::zone::NoFlyZone;
 use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -89,6 +90,9 @@ pub struct BackupCheck<'a> {
     /// movers), grown by the safety margin: a flight is kept clear of for
     /// all time (see `keepout`), any other over the backup as built.
     pub keepouts: &'a [Keepout],
+    /// The no-fly zones known then, their margins grown by the safety
+    /// margin; static, so checked on the transition and the first lap.
+    pub zones: &'a [NoFlyZone],
     /// The space known to be clear or known to be blocked.
     pub sensed: Sensed,
     /// How long past the plan's end the backup must stay clear of every
@@ -194,6 +198,7 @@ pub fn still_clear(
     );
     let dt = config.limits.segment_time;
     check_keepouts(&curves, state.time, dt, &view.keepouts, &tol, &mut verdict);
+    check_zones(&curves, &view.zones, &tol, &mut verdict);
     verdict.is_feasible()
 }
 
@@ -600,6 +605,17 @@ pub fn verified(last: &QuadBezier, backup: &Backup, limits: &Limits, check: &Bac
         && check_chain(once, t0, limits, &near, false, &tol).is_feasible()
         && check_chain(&curves, t0, limits, &movers, false, &tol).is_feasible()
         && check.keepouts.iter().all(|k| k.clear_of_flight(&flown))
+        && zones_clear(once, check.zones)
+}
+
+/// Every curve keeps every zone's margin.
+fn zones_clear(curves: &[QuadBezier], zones: &[NoFlyZone]) -> bool {
+    let mut verdict = Verdict {
+        violations: Vec::new(),
+        min_clearance: f64::INFINITY,
+    };
+    check_zones(curves, zones, &Tolerance::default(), &mut verdict);
+    verdict.is_feasible()
 }
 
 /// A disk holding every control point of `curves`, hence the curves.
@@ -626,6 +642,7 @@ mod tests {
         BackupCheck {
             obstacles: &[],
             keepouts: &[],
+            zones: &[],
             sensed: Sensed {
                 centre: Vec2::zeros(),
                 radius: sensed,

@@ -7,6 +7,7 @@ use crate::bezier::QuadBezier;
 use crate::keepout::Keepout;
 use crate::limits::Limits;
 use crate::obstacles::Obstacle;
+use crate::zone::NoFlyZone;
 
 /// Tolerances of the exact check. The planner plans with small margins
 /// inside these, so a converged plan passes with room to spare.
@@ -100,6 +101,16 @@ pub enum Violation {
         /// each piece, see `Keepout::clearance`), m; negative inside.
         clearance: f64,
     },
+    /// The segment comes closer to a no-fly zone than its margin.
+    NoFlyZone {
+        /// Index of the offending segment.
+        segment: usize,
+        /// Index into the zones the chain was checked against.
+        zone: usize,
+        /// Exact least distance to the polygon less its margin, m;
+        /// negative within the margin, below −margin inside.
+        clearance: f64,
+    },
     /// Segments `joint − 1` and `joint` do not meet with a common point and
     /// tangent (C1).
     Discontinuous {
@@ -128,9 +139,9 @@ impl Violation {
             Violation::TooShort { length, .. } => limits.min_length - length,
             Violation::TooLong { length, .. } => length - limits.max_length,
             Violation::TooTight { radius, .. } => limits.min_turn_radius - radius,
-            Violation::Collision { clearance, .. } | Violation::Intrusion { clearance, .. } => {
-                -clearance
-            }
+            Violation::Collision { clearance, .. }
+            | Violation::Intrusion { clearance, .. }
+            | Violation::NoFlyZone { clearance, .. } => -clearance,
             Violation::TooSlow { speed, .. } => limits.min_speed() - speed,
             Violation::TooFast { speed, .. } => speed - limits.max_speed(),
             Violation::Discontinuous { mismatch, .. } => *mismatch,
@@ -213,6 +224,28 @@ pub fn check_keepouts(
                 verdict.violations.push(Violation::Intrusion {
                     segment: i,
                     keepout: j,
+                    clearance,
+                });
+            }
+        }
+    }
+}
+
+/// Adds to `verdict` every no-fly zone the chain comes within the margin of.
+pub fn check_zones(
+    curves: &[QuadBezier],
+    zones: &[NoFlyZone],
+    tol: &Tolerance,
+    verdict: &mut Verdict,
+) {
+    for (i, c) in curves.iter().enumerate() {
+        for (j, z) in zones.iter().enumerate() {
+            let clearance = z.clearance(c);
+            verdict.min_clearance = verdict.min_clearance.min(clearance);
+            if clearance < tol.clearance {
+                verdict.violations.push(Violation::NoFlyZone {
+                    segment: i,
+                    zone: j,
                     clearance,
                 });
             }

@@ -23,6 +23,7 @@ pub mod quadrature;
 pub mod sampling;
 pub mod scenario;
 pub mod scp;
+pub mod zone;
 
 pub use aircraft::Aircraft;
 pub use bezier::{QuadBezier, Vec2};

@@ -4,6 +4,7 @@
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point};
 use crate::keepout::Keepout;
+use crate::zone::NoFlyZone;
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
 
@@ -41,6 +42,8 @@ pub enum ObstacleKind {
     Aircraft,
     /// `trajectory_obstacles`: another aircraft's predicted flight.
     Trajectory,
+    /// `no_fly_zones`: a convex polygon, never moves.
+    NoFlyZone,
 }
 
 impl ObstacleId {
@@ -52,6 +55,7 @@ impl ObstacleId {
             ObstacleKind::Dynamic => format!("dynamic_obstacles[{}]", self.index),
             ObstacleKind::Aircraft => format!("aircraft[{}]", self.index),
             ObstacleKind::Trajectory => format!("trajectory_obstacles[{}]", self.index),
+            ObstacleKind::NoFlyZone => format!("no_fly_zones[{}]", self.index),
         }
     }
 }
@@ -147,6 +151,10 @@ pub struct ObstacleField {
     pub keepouts: Vec<Keepout>,
     /// Where each of `keepouts` came from, index for index.
     pub keepout_ids: Vec<ObstacleId>,
+    /// Convex polygon no-fly zones.
+    pub zones: Vec<NoFlyZone>,
+    /// Where each of `zones` came from, index for index.
+    pub zone_ids: Vec<ObstacleId>,
 }
 
 impl ObstacleField {
@@ -177,9 +185,16 @@ impl ObstacleField {
         self.keepout_ids.push(id);
     }
 
-    /// Number of obstacles, static and moving, keep-out discs included.
+    /// Adds a no-fly zone, named by `id` in reports and errors.
+    pub fn push_zone(&mut self, zone: NoFlyZone, id: ObstacleId) {
+        self.zones.push(zone);
+        self.zone_ids.push(id);
+    }
+
+    /// Number of obstacles, static and moving, keep-out discs and no-fly
+    /// zones included.
     pub fn len(&self) -> usize {
-        self.obstacles.len() + self.keepouts.len()
+        self.obstacles.len() + self.keepouts.len() + self.zones.len()
     }
 
     /// The field holds no obstacle.
@@ -193,6 +208,9 @@ impl ObstacleField {
         }
         for (k, id) in self.keepouts.iter().zip(&self.keepout_ids) {
             k.validate(*id)?;
+        }
+        for (z, id) in self.zones.iter().zip(&self.zone_ids) {
+            z.validate(*id)?;
         }
         Ok(())
     }
@@ -241,6 +259,11 @@ impl ObstacleField {
                 view.push_keepout(k.inflated(margin), *id);
             }
         }
+        for (z, id) in self.zones.iter().zip(&self.zone_ids) {
+            if z.distance_to_point(position) - z.margin <= range {
+                view.push_zone(z.inflated(margin), *id);
+            }
+        }
         view
     }
 
@@ -252,7 +275,14 @@ impl ObstacleField {
             .zip(&self.ids)
             .find(|(o, _)| (o.position(time) - point).norm() <= o.radius)
             .map(|(_, id)| *id);
-        circle.or_else(|| {
+        let zone = || {
+            self.zones
+                .iter()
+                .zip(&self.zone_ids)
+                .find(|(z, _)| z.distance_to_point(point) <= z.margin)
+                .map(|(_, id)| *id)
+        };
+        circle.or_else(zone).or_else(|| {
             self.keepouts
                 .iter()
                 .zip(&self.keepout_ids)

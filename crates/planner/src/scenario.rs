@@ -11,6 +11,7 @@ use crate::limits::Limits;
 use crate::mission::Mission;
 use crate::objectives::Objective;
 use crate::obstacles::{Obstacle, ObstacleField, ObstacleId, ObstacleKind};
+use crate::zone::NoFlyZone;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -42,6 +43,16 @@ pub struct DynamicObstacleDoc {
     /// `radius + radius_growth · t`. Planned around exactly (see `keepout`).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub radius_growth: f64,
+}
+
+/// A convex polygon no-fly zone, as `no_fly_zones` lists them: its corners
+/// [x, y], m, in order (either winding), none repeated or collinear.
+/// Planned around exactly (see `zone`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoFlyZoneDoc {
+    /// The corners, at least 3.
+    pub vertices: Vec<[f64; 2]>,
 }
 
 /// Another aircraft's predicted flight, as `trajectory_obstacles` lists
@@ -110,6 +121,9 @@ pub struct Scenario {
     pub dynamic_obstacles: Vec<DynamicObstacleDoc>,
     /// Other aircraft's predicted flights (see `TrajectoryObstacleDoc`).
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
+    /// Convex polygons that never move (see `NoFlyZoneDoc`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub no_fly_zones: Vec<NoFlyZoneDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
     /// How many segments each window plans (the paper's m; bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is flown.
@@ -156,6 +170,7 @@ impl Default for Scenario {
             static_obstacles: Vec::new(),
             dynamic_obstacles: Vec::new(),
             trajectory_obstacles: Vec::new(),
+            no_fly_zones: Vec::new(),
             limits: config.limits,
             segments_per_window: config.segments_per_window,
             objective: config.objective,
@@ -272,6 +287,14 @@ impl Scenario {
                 index,
             };
             field.push_keepout(o.keepout(self.limits.segment_time), id);
+        }
+        for (index, z) in self.no_fly_zones.iter().enumerate() {
+            let id = ObstacleId {
+                kind: ObstacleKind::NoFlyZone,
+                index,
+            };
+            let zone = NoFlyZone::unvalidated(z.vertices.iter().copied().map(v).collect());
+            field.push_zone(zone, id);
         }
         field
     }

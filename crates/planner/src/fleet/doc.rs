@@ -323,6 +323,7 @@ pub fn run_fleet_window(
         static_obstacles: shared.static_obstacles.clone(),
         dynamic_obstacles: shared.dynamic_obstacles.clone(),
         trajectory_obstacles: shared.trajectory_obstacles.clone(),
+        no_fly_zones: shared.no_fly_zones.clone(),
         limits: shared.limits,
         ..Scenario::default()
     }

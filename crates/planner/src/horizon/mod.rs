@@ -299,6 +299,7 @@ fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> 
         short_last: false,
         obstacles: &sight.view.obstacles,
         keepouts: &sight.view.keepouts,
+        zones: &sight.view.zones,
         guide: sight.guide(),
         limits,
         cost: config.cost(),
@@ -319,6 +320,7 @@ fn backup_spec<'s>(req: &WindowRequest, sight: &'s Sight) -> Option<BackupSpec<'
         check: BackupCheck {
             obstacles: &sight.backup_view.obstacles,
             keepouts: &sight.backup_view.keepouts,
+            zones: &sight.backup_view.zones,
             sensed: sight.sensed,
             horizon: config.hold_horizon,
             deadline: req.deadline,

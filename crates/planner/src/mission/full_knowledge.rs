@@ -175,6 +175,7 @@ fn whole_problem<'a>(
         short_last,
         obstacles: &inflated.obstacles,
         keepouts: &inflated.keepouts,
+        zones: &inflated.zones,
         limits: config.limits,
         cost: config.cost(),
         settings,

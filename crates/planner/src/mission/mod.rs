@@ -16,7 +16,7 @@ pub(crate) use stuck::StuckDetector;
 pub use stuck::StuckSettings;
 
 use crate::bezier::{QuadBezier, Vec2};
-use crate::check::{check_chain, check_keepouts, Tolerance};
+use crate::check::{check_chain, check_keepouts, check_zones, Tolerance};
 use crate::error::{invalid, require_finite_point};
 use crate::horizon::{PlannerConfig, Segment, StartKind};
 use crate::objectives::segment_energy;
@@ -233,6 +233,13 @@ impl Mission {
                 .map(|k| k.inflated(margin))
                 .collect(),
             keepout_ids: self.field.keepout_ids.clone(),
+            zones: self
+                .field
+                .zones
+                .iter()
+                .map(|z| z.inflated(margin))
+                .collect(),
+            zone_ids: self.field.zone_ids.clone(),
         }
     }
 
@@ -251,6 +258,7 @@ impl Mission {
         );
         let dt = self.config.limits.segment_time;
         check_keepouts(&curves, 0.0, dt, &inflated.keepouts, &tol, &mut verdict);
+        check_zones(&curves, &inflated.zones, &tol, &mut verdict);
         MissionMetrics {
             length: curves.iter().map(|c| c.arc_length()).sum(),
             time: segments.len() as f64 * dt,

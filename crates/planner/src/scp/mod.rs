@@ -19,12 +19,13 @@ mod rows;
 mod subproblem;
 
 use crate::bezier::{QuadBezier, Vec2};
-use crate::check::{check_chain, check_keepouts, Tolerance, Verdict};
+use crate::check::{check_chain, check_keepouts, check_zones, Tolerance, Verdict};
 use crate::guidance::{GuideMap, ToGo};
 use crate::keepout::Keepout;
 use crate::limits::Limits;
 use crate::objectives::CostContext;
 use crate::obstacles::Obstacle;
+use crate::zone::NoFlyZone;
 use kind::{linearized, ConstraintKind, Context, Iterate, Linearize, Tally, Trial};
 use objective::ObjectiveModel;
 use std::time::Instant;
@@ -46,6 +47,7 @@ constraint_kinds![
     energy_cap::EnergyCap,
     obstacles::Obstacles,
     keepouts::Keepouts,
+    zones::Zones,
     holding::Holding,
 ];
 
@@ -176,6 +178,9 @@ pub struct WindowProblem<'a> {
     /// The keep-out discs the chain must clear (other aircraft's flights,
     /// growing movers), grown by the safety margin and on the window's grid.
     pub keepouts: &'a [Keepout],
+    /// The convex no-fly zones the chain must clear, their margins grown by
+    /// the safety margin.
+    pub zones: &'a [NoFlyZone],
     /// Shortest-path cost-to-go around the remembered static obstacles;
     /// `None` scores the rest of the way by the straight line, as the paper.
     pub guide: Option<&'a GuideMap>,
@@ -277,6 +282,7 @@ impl<'a> WindowProblem<'a> {
             short_last: false,
             obstacles,
             keepouts: &[],
+            zones: &[],
             guide: None,
             limits: config.limits,
             cost: config.cost(),
@@ -414,6 +420,7 @@ impl<'a> WindowProblem<'a> {
             &tol,
             &mut verdict,
         );
+        check_zones(curves, self.zones, &tol, &mut verdict);
         verdict
     }
 }
