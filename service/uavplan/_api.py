@@ -117,6 +117,7 @@ def plan_window(
     dynamic_obstacles: Iterable[Any] | np.ndarray | None = None,
     *,
     trajectory_obstacles: Iterable[Any] | None = None,
+    no_fly_zones: Iterable[Any] | None = None,
     objective: str = "length",
     limits: Limits | Mapping[str, Any] | None = None,
     segments: int | None = None,
@@ -163,6 +164,8 @@ def plan_window(
     ``trajectory_obstacles``: other aircraft's predicted flights, each ``{"segments": [...],
     "lap": n, "radius": r, "radius_growth": g}`` (segment documents on the window's segment grid,
     the last ``lap`` a closed lap repeated), kept ``radius`` metres from at every instant.
+    ``no_fly_zones``: convex polygons, each ``{"vertices": [[x, y], ...]}`` (either winding),
+    never entered and kept ``safety_margin`` metres from, in continuous time.
     ``planner``: the handle whose guide cache the window uses (a service
     owns one; default: this module's).
     """
@@ -172,6 +175,7 @@ def plan_window(
         "static_obstacles": _obstacles(static_obstacles, "static_obstacles"),
         "dynamic_obstacles": _obstacles(dynamic_obstacles, "dynamic_obstacles"),
         "trajectory_obstacles": list(trajectory_obstacles or []),
+        "no_fly_zones": list(no_fly_zones or []),
         "objective": objective,
         "safety_margin": safety_margin,
     }

@@ -469,7 +469,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         request: Request,
         req: Annotated[schemas.PlanRequest, Body(openapi_examples=schemas.plan_examples())],
     ) -> JSONResponse:
-        over_cap(len(req.static_obstacles) + len(req.dynamic_obstacles) + len(req.trajectory_obstacles))
+        over_cap(
+            len(req.static_obstacles)
+            + len(req.dynamic_obstacles)
+            + len(req.trajectory_obstacles)
+            + len(req.no_fly_zones)
+        )
         kwargs = req.planner_kwargs()
         budget = settings.plan_budget(req.time_budget_ms)
 

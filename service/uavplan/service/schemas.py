@@ -40,6 +40,8 @@ COORD_BOUND = 1e6
 MIN_SEGMENT_TIME = 1e-3
 #: Hard per-list cap; the configurable total cap is ``Settings.max_obstacles``.
 HARD_MAX_OBSTACLES = 100_000
+#: Corners of one no-fly zone.
+MAX_ZONE_VERTICES = 1_000
 #: A ``/plan`` goal this close to ``state.position`` is the start itself (422 naming ``goal``), m.
 GOAL_AT_START_M = 1e-6
 #: Most samples a ``samples_hz`` request may produce.
@@ -114,6 +116,15 @@ class DynamicObstacle(Strict):
         default=0.0,
         description="m/s: the keep-out radius at mission time t is radius + radius_growth * t "
         "(the uncertainty of a prediction), planned around exactly",
+    )
+
+
+class NoFlyZone(Strict):
+    vertices: list[Point] = Field(
+        min_length=3,
+        max_length=MAX_ZONE_VERTICES,
+        description="corners [x, y] of a convex polygon, metres, in order (either winding), "
+        "none repeated or collinear; never entered and kept safety_margin from",
     )
 
 
@@ -203,6 +214,9 @@ class PlanRequest(Strict):
     trajectory_obstacles: list[TrajectoryObstacle] = Field(
         default_factory=list, max_length=HARD_MAX_OBSTACLES, description="other aircraft's predicted flights"
     )
+    no_fly_zones: list[NoFlyZone] = Field(
+        default_factory=list, max_length=HARD_MAX_OBSTACLES, description="convex polygons that never move"
+    )
     objective: Objective = DEFAULTS["objective"]
     limits: Limits = Field(default_factory=Limits)
     segments: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
@@ -287,6 +301,7 @@ class PlanRequest(Strict):
             "static_obstacles": d["static_obstacles"],
             "dynamic_obstacles": d["dynamic_obstacles"],
             "trajectory_obstacles": d["trajectory_obstacles"],
+            "no_fly_zones": d["no_fly_zones"],
             "objective": d["objective"],
             "limits": d["limits"],
             "segments": d["segments"],
@@ -316,6 +331,9 @@ class Scenario(Strict):
     trajectory_obstacles: list[TrajectoryObstacle] = Field(
         default_factory=list, max_length=HARD_MAX_OBSTACLES
     )
+    no_fly_zones: list[NoFlyZone] = Field(
+        default_factory=list, max_length=HARD_MAX_OBSTACLES, description="convex polygons that never move"
+    )
     limits: Limits = Field(default_factory=Limits)
     segments_per_window: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
     objective: Objective = DEFAULTS["objective"]
@@ -340,7 +358,12 @@ class Scenario(Strict):
         return self.model_dump(exclude={"mode", "time_budget_ms", "samples_hz"}, exclude_none=True)
 
     def obstacle_count(self) -> int:
-        return len(self.static_obstacles) + len(self.dynamic_obstacles) + len(self.trajectory_obstacles)
+        return (
+            len(self.static_obstacles)
+            + len(self.dynamic_obstacles)
+            + len(self.trajectory_obstacles)
+            + len(self.no_fly_zones)
+        )
 
 
 class MissionRequest(Scenario):
@@ -454,6 +477,9 @@ class FleetShared(Strict):
     trajectory_obstacles: list[TrajectoryObstacle] = Field(
         default_factory=list, max_length=HARD_MAX_OBSTACLES
     )
+    no_fly_zones: list[NoFlyZone] = Field(
+        default_factory=list, max_length=HARD_MAX_OBSTACLES, description="convex polygons that never move"
+    )
     separation: PositiveLength = Field(
         default=DEFAULTS["separation"], description="m kept between any two aircraft, backups included"
     )
@@ -470,7 +496,12 @@ class FleetShared(Strict):
     time_budget_ms: BudgetMs | None = None
 
     def obstacle_count(self) -> int:
-        return len(self.static_obstacles) + len(self.dynamic_obstacles) + len(self.trajectory_obstacles)
+        return (
+            len(self.static_obstacles)
+            + len(self.dynamic_obstacles)
+            + len(self.trajectory_obstacles)
+            + len(self.no_fly_zones)
+        )
 
     def core_doc(self) -> dict[str, Any]:
         """The core's fleet document (no service-only fields, no nulls)."""

@@ -1,0 +1,82 @@
+"""Convex no-fly zones through every surface (issue 19), checked with shapely, apart from the core:
+every flown and committed segment, sampled densely, must stay outside every polygon. The samples
+are tested as points: chords between them cut inside a curve that bends round a corner."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+import uavplan
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from shapely.geometry import MultiPoint, Polygon
+from uavplan.service.app import create_app
+from uavplan.service.settings import Settings
+
+
+def samples(segments: list[dict[str, Any]], per: int = 400) -> MultiPoint:
+    pts = []
+    for seg in segments:
+        p = np.array(seg["control_points"], dtype=float)
+        for s in np.linspace(0.0, 1.0, per):
+            pts.append((1 - s) ** 2 * p[0] + 2 * s * (1 - s) * p[1] + s**2 * p[2])
+    return MultiPoint(pts)
+
+
+def regular(cx: float, cy: float, r: float, sides: int, phase: float) -> list[list[float]]:
+    return [
+        [cx + r * np.cos(phase + 2 * np.pi * k / sides), cy + r * np.sin(phase + 2 * np.pi * k / sides)]
+        for k in range(sides)
+    ]
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    cx=st.floats(35, 65),
+    cy=st.floats(35, 65),
+    r=st.floats(5, 15),
+    sides=st.integers(3, 8),
+    phase=st.floats(0, 6.28),
+)
+def test_a_random_convex_zone_across_the_path_is_never_entered(
+    cx: float, cy: float, r: float, sides: int, phase: float
+) -> None:
+    zone = regular(cx, cy, r, sides, phase)
+    result = uavplan.plan_mission({"start": [0, 0], "goal": [100, 100], "no_fly_zones": [{"vertices": zone}]})
+    d = result.to_dict()
+    assert d["status"] == "reached_goal", d["reason"]
+    path = samples(d["segments"] + d["backup"])
+    # Any sample more than a nanometre inside the polygon is an incursion.
+    assert not path.intersects(Polygon(zone).buffer(-1e-9)), "the path enters the zone"
+
+
+def test_a_non_convex_zone_is_refused_naming_it() -> None:
+    dart = [[40, 40], [60, 40], [45, 45], [40, 60]]
+    with pytest.raises(uavplan.InvalidInputError) as e:
+        uavplan.plan_mission({"start": [0, 0], "goal": [100, 100], "no_fly_zones": [{"vertices": dart}]})
+    assert e.value.field == "no_fly_zones[0].vertices"
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app(Settings(api_key=None))) as c:
+        yield c
+
+
+def test_the_service_plans_round_a_zone_and_answers_422_for_a_bad_one(client: TestClient) -> None:
+    square = [[40, 40], [60, 40], [60, 60], [40, 60]]
+    body = {"start": [0, 0], "goal": [100, 100], "no_fly_zones": [{"vertices": square}]}
+    r = client.post("/missions", json=body)
+    assert r.status_code == 200, r.text
+    d = r.json()
+    assert d["status"] == "reached_goal"
+    assert not samples(d["segments"]).intersects(Polygon(square).buffer(-1e-9))
+    window = {"state": {"position": [0, 0]}, "goal": [100, 100], "no_fly_zones": [{"vertices": square}]}
+    assert client.post("/plan", json=window).status_code == 200
+    bad = client.post("/missions", json={**body, "no_fly_zones": [{"vertices": [[0, 0], [1, 1]]}]})
+    assert bad.status_code == 422
+    assert "no_fly_zones" in bad.text
