@@ -148,7 +148,6 @@ pub struct WindowRequestDoc {
     /// Other aircraft's predicted flights, on the window's segment grid.
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// Convex polygons that never move.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub no_fly_zones: Vec<NoFlyZoneDoc>,
     /// What the window minimises.
     pub objective: Objective,

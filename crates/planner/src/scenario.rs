@@ -122,7 +122,6 @@ pub struct Scenario {
     /// Other aircraft's predicted flights (see `TrajectoryObstacleDoc`).
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// Convex polygons that never move (see `NoFlyZoneDoc`).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub no_fly_zones: Vec<NoFlyZoneDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
