@@ -159,10 +159,14 @@ def test_the_geojson_validates_with_times_per_vertex_and_the_no_fly_circles(miss
         assert Polygon(ring).buffer(1e-6).contains(Point(o["center"]).buffer(o["radius"], quad_segs=64))
 
 
+ZONE = {"vertices": [[60.0, 10.0], [80.0, 10.0], [70.0, 25.0]]}
+
+
 def test_the_qgc_plan_has_qgroundcontrol_field_names(mission: Any) -> None:
     scenario, result = mission
+    statics = scenario["static_obstacles"]
     plan = json.loads(
-        uavplan.export(result, "qgc-plan", origin=ORIGIN, static_obstacles=scenario["static_obstacles"])
+        uavplan.export(result, "qgc-plan", origin=ORIGIN, static_obstacles=statics, no_fly_zones=[ZONE])
     )
     assert (plan["fileType"], plan["version"], plan["mission"]["version"]) == ("Plan", 1, 2)
     items = plan["mission"]["items"]
@@ -174,6 +178,12 @@ def test_the_qgc_plan_has_qgroundcontrol_field_names(mission: Any) -> None:
     circles = plan["geoFence"]["circles"]
     assert len(circles) == len(scenario["static_obstacles"]) and not circles[0]["inclusion"]
     assert plan["mission"]["cruiseSpeed"] > 0
+    (fence,) = plan["geoFence"]["polygons"]
+    assert not fence["inclusion"] and len(fence["polygon"]) == 3
+    frame = uavplan.GeoFrame.parse(ORIGIN)
+    for (lat, lon), (x, y) in zip(fence["polygon"], ZONE["vertices"], strict=True):
+        east, north, _ = frame.to_local(lat, lon)
+        assert math.hypot(east - x, north - y) < 1e-3
 
 
 def test_the_cli_exports_a_planned_result(mission: Any, tmp_path: Path, capsys: Any) -> None:

@@ -208,14 +208,15 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     try:
         result = _load(args.result)
-        statics = _load(args.scenario).get("static_obstacles", []) if args.scenario else []
+        scenario = _load(args.scenario) if args.scenario else {}
         settings = {"altitude": args.altitude, "tolerance": args.tolerance}
         text = uavplan.export(
             result,
             args.format,
             origin=args.origin,
             start_time=args.start_time,
-            static_obstacles=statics,
+            static_obstacles=scenario.get("static_obstacles", []),
+            no_fly_zones=scenario.get("no_fly_zones", []),
             **settings,
         )
     except (_Invalid, uavplan.GeoInputError) as e:
@@ -313,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--start-time", default=None, help="RFC 3339 time of mission time 0 (f3548 needs it)")
     ex.add_argument("--altitude", type=float, default=50.0, help="flight height above the origin, m")
     ex.add_argument("--tolerance", type=_positive, default=0.5, help="polyline-to-curve distance, m")
-    ex.add_argument("--scenario", default=None, help="the scenario JSON, for its no-fly circles")
+    ex.add_argument("--scenario", default=None, help="the scenario JSON, for its no-fly circles and zones")
     ex.add_argument("--out", default=None, help="write here rather than to stdout")
     ex.set_defaults(func=cmd_export)
 

@@ -54,6 +54,8 @@ class ExportOptions:
     vertical_margin: float = 10.0
     #: The mission's no-fly circles ({"center": [x, y], "radius": r}, local metres).
     static_obstacles: Sequence[dict[str, Any]] = field(default_factory=list)
+    #: The mission's no-fly polygons ({"vertices": [[x, y], ...]}, local metres).
+    no_fly_zones: Sequence[dict[str, Any]] = field(default_factory=list)
 
     def check(self) -> None:
         for name in ("altitude", "tolerance", "acceptance_radius", "margin", "vertical_margin"):
@@ -122,7 +124,8 @@ def _circle_ring(options: ExportOptions, o: dict[str, Any]) -> list[list[float]]
 
 def geojson(path: list[PathPoint], options: ExportOptions) -> dict[str, Any]:
     """RFC 7946 FeatureCollection: the path as a LineString [lon, lat, alt] with each vertex's
-    time in ``times``, and each no-fly circle as a Polygon that circumscribes it."""
+    time in ``times``, each no-fly circle as a Polygon that circumscribes it, and each no-fly
+    zone as a Polygon."""
     alt = options.flight_altitude
     coords = [[lon, lat, alt] for lat, lon in (_lat_lon(options, p.x, p.y) for p in path)]
     features: list[dict[str, Any]] = [
@@ -149,6 +152,15 @@ def geojson(path: list[PathPoint], options: ExportOptions) -> dict[str, Any]:
                 },
             }
         )
+    for i, z in enumerate(options.no_fly_zones):
+        ring = [[lon, lat] for lat, lon in (_lat_lon(options, x, y) for x, y in z["vertices"])]
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Polygon", "coordinates": [[*ring, ring[0]]]},
+                "properties": {"name": f"no_fly_zones[{i}]", "kind": "no_fly_zone"},
+            }
+        )
     return {"type": "FeatureCollection", "features": features}
 
 
@@ -161,7 +173,7 @@ def _mean_speed(path: list[PathPoint]) -> float:
 def qgc_plan(path: list[PathPoint], options: ExportOptions) -> dict[str, Any]:
     """QGroundControl plan file (version 1, mission version 2): home at the path's start, one
     NAV_WAYPOINT SimpleItem per polyline vertex after it (height relative to home), and the
-    no-fly circles as geoFence exclusion circles."""
+    no-fly circles and zones as geoFence exclusion circles and polygons."""
     home_lat, home_lon = _lat_lon(options, path[0].x, path[0].y)
     items = []
     for k, p in enumerate(path[1:]):
@@ -185,6 +197,14 @@ def qgc_plan(path: list[PathPoint], options: ExportOptions) -> dict[str, Any]:
         circles.append(
             {"circle": {"center": [lat, lon], "radius": o["radius"]}, "inclusion": False, "version": 1}
         )
+    polygons = [
+        {
+            "polygon": [list(_lat_lon(options, x, y)) for x, y in z["vertices"]],
+            "inclusion": False,
+            "version": 1,
+        }
+        for z in options.no_fly_zones
+    ]
     speed = _mean_speed(path)
     return {
         "fileType": "Plan",
@@ -200,7 +220,7 @@ def qgc_plan(path: list[PathPoint], options: ExportOptions) -> dict[str, Any]:
             "plannedHomePosition": [home_lat, home_lon, options.origin.alt],
             "items": items,
         },
-        "geoFence": {"version": 2, "polygons": [], "circles": circles},
+        "geoFence": {"version": 2, "polygons": polygons, "circles": circles},
         "rallyPoints": {"version": 2, "points": []},
     }
 
@@ -256,11 +276,13 @@ def export_mission(
     origin: GeoFrame | Sequence[float] | dict[str, float],
     start_time: datetime | str | None = None,
     static_obstacles: Sequence[dict[str, Any]] = (),
+    no_fly_zones: Sequence[dict[str, Any]] = (),
     **settings: float,
 ) -> str:
     """Mission ``result`` (a ``MissionResult`` or its dict) as the text of ``fmt`` (one of
     :data:`FORMATS`), positions in WGS84 from ``origin`` ([lat, lon, alt] of the local frame's
-    origin). ``settings`` are :class:`ExportOptions`' distances (``altitude``, ``tolerance``,
+    origin), with the mission's ``static_obstacles`` and ``no_fly_zones`` as exclusion zones where
+    the format has them. ``settings`` are :class:`ExportOptions`' distances (``altitude``, ``tolerance``,
     ``acceptance_radius``, ``margin``, ``vertical_margin``). Raises :class:`GeoInputError`, a
     ``ValueError``, naming the bad input."""
     unknown = set(settings) - {"altitude", "tolerance", "acceptance_radius", "margin", "vertical_margin"}
@@ -272,6 +294,7 @@ def export_mission(
         origin=frame,
         start_time=parse_start_time(start_time),
         static_obstacles=list(static_obstacles),
+        no_fly_zones=list(no_fly_zones),
         **{k: float(v) for k, v in settings.items()},
     )
     return export(doc, fmt, options)
