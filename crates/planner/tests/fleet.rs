@@ -216,12 +216,13 @@ fn walled_in_goal() -> Scenario {
     s
 }
 
-/// A fleet of one is a single mission: the same map memory, corridor
-/// re-routing and stall rule, so it flies the same segments and ends the
-/// same way, on open fields, on traps that need a re-route, on a narrow gap,
-/// and on a goal it cannot reach, where it holds.
+/// A fleet of one ends as a single mission does: the same corridor
+/// re-routing and stall rule (its guide knows every shared static obstacle
+/// from the start, where a single mission's knows what it has seen), so it
+/// arrives on open fields, out of the trap set and through a narrow gap,
+/// and holds before a goal it cannot reach.
 #[test]
-fn a_fleet_of_one_flies_what_the_single_mission_flies() {
+fn a_fleet_of_one_ends_as_the_single_mission_does() {
     let mut scenarios: Vec<Scenario> = (1..=4).map(Scenario::paper_random).collect();
     scenarios.extend(Scenario::trap_set());
     scenarios.push(Scenario::wall_with_gap(4.0));
@@ -254,7 +255,6 @@ fn a_fleet_of_one_flies_what_the_single_mission_flies() {
         };
         holding += usize::from(expected == MemberStatus::Holding);
         assert_eq!(member.status, expected, "scenario {k}: {:?}", member.reason);
-        assert_eq!(member.segments, alone.segments, "scenario {k}");
     }
     // The set must exercise the stall rule, not only arrivals.
     assert!(holding > 0, "no scenario ended holding");

@@ -2,13 +2,14 @@
 //! window per step, each aircraft flying the first segment of what it is
 //! committed to after that window.
 
+use super::route::FleetRoute;
 use super::{plan_fleet_window, FleetWindow, Member, Outcome};
 use crate::bezier::Vec2;
 use crate::guidance::GuideCache;
 use crate::guidance::GuideMap;
 use crate::horizon::{PlannerConfig, Segment, State};
 use crate::keepout::Flight;
-use crate::mission::{Committed, MapMemory, Mission, MissionMetrics, StuckDetector, StuckSettings};
+use crate::mission::{Committed, Mission, MissionMetrics, StuckDetector, StuckSettings};
 use crate::obstacles::ObstacleField;
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
@@ -134,15 +135,14 @@ pub struct FleetMissionResult {
     pub wall_time_ms: f64,
 }
 
-/// One aircraft in flight. Like a single mission (`MissionRun`), it
-/// remembers the static obstacles it has seen and guides itself around
-/// them, and gives up a corridor it cannot get through; when it stops
-/// making progress for good it holds, and stays traffic.
-struct Flying<'m> {
+/// One aircraft in flight. Like a single mission (`MissionRun`), it gives
+/// up a corridor it cannot get through (`route`), and when it stops making
+/// progress for good it holds, and stays traffic.
+struct Flying {
     state: State,
     previous: Option<Committed>,
     flown: Vec<Segment>,
-    memory: MapMemory<'m>,
+    route: FleetRoute,
     stuck: StuckDetector,
     /// Why it gave up making progress, once it did: it then flies on along
     /// its holding pattern without planning.
@@ -153,18 +153,31 @@ struct Flying<'m> {
     waited: usize,
 }
 
-impl<'m> Flying<'m> {
-    fn new(alone: &'m Mission, deadline: Option<Instant>) -> Self {
+impl Flying {
+    fn new(
+        a: &FleetAircraft,
+        field: &ObstacleField,
+        guides: &GuideCache,
+        deadline: Option<Instant>,
+    ) -> Self {
+        let config = &a.config;
         Flying {
             state: State {
-                position: alone.start,
-                velocity: alone.start_velocity,
+                position: a.start,
+                velocity: a.start_velocity,
                 time: 0.0,
             },
             previous: None,
             flown: Vec::new(),
-            memory: MapMemory::new(alone, deadline),
-            stuck: StuckDetector::new(StuckSettings::for_config(&alone.config)),
+            route: FleetRoute::new(
+                a.goal,
+                config.guidance,
+                field,
+                config.safety_margin,
+                guides,
+                deadline,
+            ),
+            stuck: StuckDetector::new(StuckSettings::for_config(config)),
             holding: None,
             ended: None,
             planned: 0,
@@ -178,20 +191,12 @@ impl<'m> Flying<'m> {
         self.ended.is_none() && self.holding.is_none()
     }
 
-    /// Takes in what is in view before its window.
-    fn observe(&mut self) {
-        if self.holding.is_none() && self.memory.observe(&self.state) {
-            let d = self.memory.distance_to_go(self.state.position);
-            self.stuck.map_grew(d);
-        }
-    }
-
     /// Judges progress after a segment flown.
     fn judge_progress(&mut self) {
         if self.holding.is_none() {
             self.holding = self
                 .stuck
-                .after_segment(&mut self.memory, self.state.position);
+                .after_segment(&mut self.route, self.state.position);
         }
     }
 
@@ -232,8 +237,12 @@ pub fn plan_fleet_mission(
         .iter()
         .map(|a| alone(a, &mission.field))
         .collect();
-    let mut flying: Vec<Flying> = alone.iter().map(|m| Flying::new(m, deadline)).collect();
     let guides = GuideCache::new(n.max(16), 5_000);
+    let mut flying: Vec<Flying> = mission
+        .aircraft
+        .iter()
+        .map(|a| Flying::new(a, &mission.field, &guides, deadline))
+        .collect();
     let mut steps = Vec::new();
     for index in 0..step_budget(mission) {
         if !flying.iter().any(Flying::trying) {
@@ -299,9 +308,6 @@ fn fleet_step(
     let active: Vec<usize> = (0..flying.len())
         .filter(|&i| flying[i].ended.is_none())
         .collect();
-    for &i in &active {
-        flying[i].observe();
-    }
     let members: Vec<Member> = active
         .iter()
         .map(|&i| {
@@ -317,10 +323,8 @@ fn fleet_step(
             }
         })
         .collect();
-    let own_guides: Vec<Option<&GuideMap>> = active
-        .iter()
-        .map(|&i| flying[i].memory.guide.as_ref())
-        .collect();
+    let own_guides: Vec<Option<&GuideMap>> =
+        active.iter().map(|&i| flying[i].route.own()).collect();
     let window_fails = |k: usize| fails(index, active[k]);
     let results = plan_fleet_window(&FleetWindow {
         members: &members,

@@ -36,6 +36,7 @@
 
 pub mod doc;
 mod mission;
+mod route;
 
 pub use mission::{
     plan_fleet_mission, Closest, FleetAircraft, FleetMission, FleetMissionResult, MemberResult,

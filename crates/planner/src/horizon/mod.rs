@@ -10,6 +10,7 @@ mod search;
 mod see;
 
 pub use config::{PlannerConfig, StartPolicy, MAX_SEGMENTS_PER_WINDOW, MAX_VIABILITY_TAIL};
+pub(crate) use see::guide_circles;
 pub use see::guide_for;
 
 use crate::backup::{Backup, BackupCheck, Patterns};

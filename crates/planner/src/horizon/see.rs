@@ -115,7 +115,7 @@ pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
     GuideMap::new(goal, guide_circles(field, margin))
 }
 
-fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
+pub(crate) fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
     field
         .obstacles
         .iter()

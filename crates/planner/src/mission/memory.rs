@@ -1,6 +1,7 @@
 //! The map memory of a mission: the static obstacles seen so far, and the
 //! guide built around them and the corridors given up.
 
+use super::stuck::Route;
 use super::Mission;
 use crate::bezier::Vec2;
 use crate::guidance::{Circle, Guidance, GuideMap};
@@ -10,7 +11,7 @@ use std::time::Instant;
 /// What the aircraft has seen so far: every static obstacle that has come
 /// into view, and the guide built around them (with shortest-path guidance).
 /// The guide is rebuilt only when something new appears.
-pub(crate) struct MapMemory<'m> {
+pub(super) struct MapMemory<'m> {
     mission: &'m Mission,
     seen: Vec<bool>,
     /// Corridors given up by re-routing: circles in the guide only, never
@@ -34,32 +35,16 @@ impl<'m> MapMemory<'m> {
 
     /// Distance to go: along the guide when there is one, else straight.
     pub fn distance_to_go(&self, x: Vec2) -> f64 {
-        self.guide
-            .as_ref()
-            .and_then(|g| g.cost_to_go(x))
-            .map_or((self.mission.goal - x).norm(), |t| t.distance_from(x))
+        distance_along(self.guide.as_ref(), self.mission.goal, x)
     }
 
-    /// Gives up the corridor the guide leads into from `x`: a circle on the
-    /// guide's first leg, `reach` ahead at most, so the guide takes the
-    /// next-best way round. False when there is nothing to give up (no
-    /// guide, or the goal itself lies ahead).
+    /// Gives up the corridor the guide leads into from `x` (see
+    /// `corridor_blocker`), so the guide takes the next-best way round.
     pub fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool {
-        let Some(to_go) = self.guide.as_ref().and_then(|g| g.cost_to_go(x)) else {
+        let Some(blocker) = corridor_blocker(self.guide.as_ref(), self.mission.goal, x, reach)
+        else {
             return false;
         };
-        let leg = to_go.waypoint - x;
-        let ahead = leg.norm().min(reach);
-        if ahead < 1.0 {
-            return false;
-        }
-        let blocker = Circle {
-            center: x + leg * (ahead / leg.norm()),
-            radius: 0.5 * ahead,
-        };
-        if (self.mission.goal - blocker.center).norm() <= blocker.radius + 1.0 {
-            return false;
-        }
         self.excluded.push(blocker);
         self.rebuild();
         true
@@ -136,6 +121,47 @@ impl<'m> MapMemory<'m> {
         }
         grew
     }
+}
+
+impl Route for MapMemory<'_> {
+    fn distance_to_go(&self, x: Vec2) -> f64 {
+        MapMemory::distance_to_go(self, x)
+    }
+
+    fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool {
+        MapMemory::exclude_corridor(self, x, reach)
+    }
+}
+
+/// Distance from `x` to `goal` along `guide`, or straight without one (or
+/// from where the guide has no way).
+pub(crate) fn distance_along(guide: Option<&GuideMap>, goal: Vec2, x: Vec2) -> f64 {
+    guide
+        .and_then(|g| g.cost_to_go(x))
+        .map_or((goal - x).norm(), |t| t.distance_from(x))
+}
+
+/// The corridor the guide leads into from `x`, as a circle to add to the
+/// guide: on its first leg, `reach` ahead at most, half as wide. `None`
+/// when there is nothing to give up (no guide, or the goal itself lies
+/// ahead).
+pub(crate) fn corridor_blocker(
+    guide: Option<&GuideMap>,
+    goal: Vec2,
+    x: Vec2,
+    reach: f64,
+) -> Option<Circle> {
+    let to_go = guide?.cost_to_go(x)?;
+    let leg = to_go.waypoint - x;
+    let ahead = leg.norm().min(reach);
+    if ahead < 1.0 {
+        return None;
+    }
+    let blocker = Circle {
+        center: x + leg * (ahead / leg.norm()),
+        radius: 0.5 * ahead,
+    };
+    ((goal - blocker.center).norm() > blocker.radius + 1.0).then_some(blocker)
 }
 
 #[cfg(test)]

@@ -11,9 +11,9 @@ mod stuck;
 
 pub use committed::Committed;
 pub use full_knowledge::plan_full_knowledge;
-pub(crate) use memory::MapMemory;
-pub(crate) use stuck::StuckDetector;
+pub(crate) use memory::{corridor_blocker, distance_along};
 pub use stuck::StuckSettings;
+pub(crate) use stuck::{Route, StuckDetector};
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::check::{check_chain, check_keepouts, check_zones, Tolerance};

@@ -3,9 +3,19 @@
 //! guide takes the next-best way round), and ends the mission when that
 //! does not help.
 
-use super::memory::MapMemory;
 use crate::bezier::Vec2;
 use crate::horizon::PlannerConfig;
+
+/// What the stuck detector judges progress along and re-routes: a single
+/// mission's map memory, or a fleet aircraft's guide.
+pub(crate) trait Route {
+    /// Distance to go from `x`: along the guide when there is one, else
+    /// straight.
+    fn distance_to_go(&self, x: Vec2) -> f64;
+    /// Gives up the corridor the guide leads into from `x`, `reach` ahead
+    /// at most; false when there is nothing to give up.
+    fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool;
+}
 
 /// The stuck detector's thresholds, for a mission planned with m segments
 /// per window.
@@ -92,7 +102,7 @@ impl StuckDetector {
 
     /// After a segment flown to `position`: re-routes when progress has
     /// stalled, and gives the reason to stop when it has stalled for good.
-    pub fn after_segment(&mut self, memory: &mut MapMemory, position: Vec2) -> Option<String> {
+    pub fn after_segment(&mut self, memory: &mut impl Route, position: Vec2) -> Option<String> {
         let s = self.settings;
         let d = memory.distance_to_go(position);
         if d < self.best_distance - s.min_progress {
