@@ -11,6 +11,8 @@ F3548), in WGS84 from a named origin (:mod:`uavplan.airspace`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from uavplan._api import (
     Aircraft,
     DynamicObstacle,
@@ -36,8 +38,23 @@ from uavplan._core import (
     SolverError,
     WindowResult,
 )
-from uavplan.airspace import GeoFrame, GeoInputError
-from uavplan.airspace import export_mission as export
+
+if TYPE_CHECKING:
+    from uavplan.airspace import GeoFrame, GeoInputError
+    from uavplan.airspace import export_mission as export
+
+#: Names served by :mod:`uavplan.airspace`, loaded on first use: its libraries (shapely,
+#: uas-standards, pymap3d) take about as long to import as the rest of the package.
+_AIRSPACE = {"GeoFrame": "GeoFrame", "GeoInputError": "GeoInputError", "export": "export_mission"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _AIRSPACE:
+        from uavplan import airspace
+
+        return getattr(airspace, _AIRSPACE[name])
+    raise AttributeError(f"module 'uavplan' has no attribute {name!r}")
+
 
 __all__ = [
     "Aircraft",

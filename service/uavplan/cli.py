@@ -309,7 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     ex = sub.add_parser("export", help="write a planned mission in an airspace format, in WGS84")
     ex.add_argument("result", help="a mission result JSON (uavplan plan --out), '-' = stdin")
-    ex.add_argument("--format", required=True, choices=("geojson", "qgc-plan", "wpl", "f3548"))
+    # Checked by uavplan.export (a clear error naming the formats), so that building the parser does
+    # not load the airspace libraries.
+    ex.add_argument("--format", required=True, help="geojson, qgc-plan, wpl or f3548")
     ex.add_argument("--origin", required=True, type=_origin, help="LAT,LON[,ALT] of the local frame's origin")
     ex.add_argument("--start-time", default=None, help="RFC 3339 time of mission time 0 (f3548 needs it)")
     ex.add_argument("--altitude", type=float, default=50.0, help="flight height above the origin, m")

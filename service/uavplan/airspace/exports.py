@@ -25,9 +25,6 @@ from uavplan.airspace.f3548 import operational_intent
 from uavplan.airspace.frame import GeoFrame, GeoInputError
 from uavplan.airspace.sampling import PathPoint, sample_path
 
-#: The formats :func:`export` writes.
-FORMATS = ("geojson", "qgc-plan", "wpl", "f3548")
-
 #: MAVLink's MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL and MAV_FRAME_GLOBAL_RELATIVE_ALT.
 NAV_WAYPOINT, FRAME_GLOBAL, FRAME_RELATIVE_ALT = 16, 0, 3
 #: MAVLink's MAV_AUTOPILOT_GENERIC and MAV_TYPE_FIXED_WING, as QGroundControl records them.
@@ -88,20 +85,14 @@ def rfc3339(moment: datetime) -> str:
 
 def export(result: dict[str, Any], fmt: str, options: ExportOptions) -> str:
     """The text of mission ``result`` (a mission answer's dict) in format ``fmt``."""
-    writers: dict[str, Callable[[list[PathPoint], ExportOptions], Any]] = {
-        "geojson": geojson,
-        "qgc-plan": qgc_plan,
-        "wpl": wpl,
-        "f3548": operational_intent,
-    }
-    if fmt not in writers:
+    if fmt not in WRITERS:
         raise GeoInputError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
     options.check()
     segments = result.get("segments") or []
     if not segments:
         raise GeoInputError("segments", "the mission flew no segment: there is no path to export")
     path = sample_path(segments, options.tolerance)
-    out = writers[fmt](path, options)
+    out = WRITERS[fmt](path, options)
     return out if isinstance(out, str) else json.dumps(out, indent=2) + "\n"
 
 
@@ -254,6 +245,17 @@ def _wpl_row(seq: int, current: int, frame: int, accept: float, lat: float, lon:
         1,
     ]
     return "\t".join(str(f) for f in fields)
+
+
+#: Each format :func:`export` writes, by name, and its writer.
+WRITERS: dict[str, Callable[[list[PathPoint], ExportOptions], Any]] = {
+    "geojson": geojson,
+    "qgc-plan": qgc_plan,
+    "wpl": wpl,
+    "f3548": operational_intent,
+}
+#: The formats' names.
+FORMATS = tuple(WRITERS)
 
 
 def parse_start_time(value: datetime | str | None) -> datetime | None:
