@@ -670,14 +670,7 @@ impl GuideMap {
         match self.covering(x) {
             None => self.query_outside(x),
             Some(k) => {
-                let c = &self.circles[k];
-                let out = x - c.center;
-                let dir = if out.norm() > 1e-12 {
-                    out / out.norm()
-                } else {
-                    Vec2::new(1.0, 0.0)
-                };
-                let p = c.center + dir * (c.radius + 2.0 * TOUCH);
+                let p = self.escape(x, k)?;
                 let from_p = self.query_outside(p)?;
                 Some(ToGo {
                     waypoint: p,
@@ -686,6 +679,29 @@ impl GuideMap {
                 })
             }
         }
+    }
+
+    /// The first point outside every disc on the way out of disc `k` from
+    /// `x`: radially out of each disc it lands in, at most `ESCAPE_STEPS`
+    /// times. Overlapping discs (a zone's cover, clusters of obstacles) can
+    /// catch the first step; `None` when the last one is still covered.
+    fn escape(&self, mut x: Vec2, mut k: usize) -> Option<Vec2> {
+        const ESCAPE_STEPS: usize = 8;
+        for _ in 0..ESCAPE_STEPS {
+            let c = &self.circles[k];
+            let out = x - c.center;
+            let dir = if out.norm() > 1e-12 {
+                out / out.norm()
+            } else {
+                Vec2::new(1.0, 0.0)
+            };
+            x = c.center + dir * (c.radius + 2.0 * TOUCH);
+            match self.covering(x) {
+                None => return Some(x),
+                Some(j) => k = j,
+            }
+        }
+        None
     }
 
     fn query_outside(&self, x: Vec2) -> Option<ToGo> {

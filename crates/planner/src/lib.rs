@@ -24,6 +24,7 @@ pub mod sampling;
 pub mod scenario;
 pub mod scp;
 pub mod zone;
+pub mod zone_cover;
 
 pub use aircraft::Aircraft;
 pub use bezier::{QuadBezier, Vec2};

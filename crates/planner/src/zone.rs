@@ -160,6 +160,11 @@ impl NoFlyZone {
         )
     }
 
+    /// `p` lies strictly inside the polygon.
+    pub fn contains(&self, p: Vec2) -> bool {
+        self.depth(p) > 0.0
+    }
+
     /// How deep `p` lies inside: the least distance to an edge's line,
     /// positive inside, negative outside.
     fn depth(&self, p: Vec2) -> f64 {

@@ -137,3 +137,61 @@ fn a_scenario_document_lists_zones_and_a_non_convex_one_is_refused_by_name() {
         other => panic!("expected a refusal naming the zone, got {other:?}"),
     }
 }
+
+/// A rectangle in the frame of the mission's diagonal: `s` along the way
+/// from (0, 0) to (100, 100), `t` across it, about the field's centre.
+fn across_the_diagonal(s: [f64; 2], t: [f64; 2]) -> Vec<Vec2> {
+    let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
+    let across = Vec2::new(-1.0, 1.0) / 2f64.sqrt();
+    let at = |s: f64, t: f64| Vec2::new(50.0, 50.0) + along * s + across * t;
+    vec![at(s[0], t[0]), at(s[1], t[0]), at(s[1], t[1]), at(s[0], t[1])]
+}
+
+#[test]
+fn the_guide_routes_round_a_cup_of_zones_open_toward_the_start() {
+    // A cup of three convex pieces whose mouth faces the start: the straight
+    // way to the goal runs into its bottom.
+    let cup = vec![
+        across_the_diagonal([10.0, 16.0], [-25.0, 25.0]),
+        across_the_diagonal([-20.0, 10.0], [19.0, 25.0]),
+        across_the_diagonal([-20.0, 10.0], [-25.0, -19.0]),
+    ];
+    let mut mission = Scenario::default().mission();
+    for (i, v) in cup.iter().enumerate() {
+        let id = ObstacleId {
+            kind: ObstacleKind::NoFlyZone,
+            index: i,
+        };
+        mission
+            .field
+            .push_zone(NoFlyZone::new(v.clone(), id).expect("convex"), id);
+    }
+    let margin = mission.config.safety_margin;
+    let guide = planner::horizon::guide_for(mission.goal, &mission.field, margin);
+    let straight = (mission.goal - mission.start).norm();
+    // Round the cup's rim and back: at least the rim's half-width more than
+    // the straight line, which a guide blind to zones would give.
+    let guided = guide
+        .cost_to_go(mission.start)
+        .expect("a way round exists")
+        .distance_from(mission.start);
+    assert!(guided > straight + 5.0, "guide {guided} vs straight {straight}");
+    // From inside the cup the guide leads out of the mouth, not through the
+    // bottom: its first waypoint lies back toward the start.
+    let inside = Vec2::new(50.0, 50.0);
+    let to_go = guide.cost_to_go(inside).expect("a way out exists");
+    let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
+    let back = (to_go.waypoint - inside).dot(&along);
+    assert!(back < 0.0, "first waypoint {:?} is not toward the mouth", to_go.waypoint);
+    assert!(to_go.distance_from(inside) > (mission.goal - inside).norm() + 20.0);
+    let result = plan_mission(&mission, None).expect("valid mission");
+    assert_eq!(result.status, MissionStatus::ReachedGoal, "{:?}", result.reason);
+    let curves: Vec<QuadBezier> = result
+        .segments
+        .iter()
+        .chain(&result.backup)
+        .map(|s| s.curve)
+        .collect();
+    let clearance = least_clearance(&curves, &cup);
+    assert!(clearance >= margin - 1e-6, "{clearance}");
+}

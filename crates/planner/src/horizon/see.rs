@@ -7,6 +7,7 @@ use crate::backup::Sensed;
 use crate::bezier::Vec2;
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::obstacles::ObstacleField;
+use crate::zone_cover::zone_cover;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -115,6 +116,8 @@ pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
     GuideMap::new(goal, guide_circles(field, margin))
 }
 
+/// No-fly zones are charted, not sensed: the guide routes around every one
+/// of them from the first window (by the discs of `zone_cover`).
 pub(crate) fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
     field
         .obstacles
@@ -124,5 +127,6 @@ pub(crate) fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
             center: o.center,
             radius: o.radius + margin,
         })
+        .chain(zone_cover(&field.zones, margin))
         .collect()
 }

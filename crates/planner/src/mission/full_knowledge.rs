@@ -9,7 +9,8 @@ use crate::horizon::{timed_segments, StartKind};
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
 use crate::scp::{ScpSettings, ScpStats, Solver, WindowProblem};
-use crate::{Obstacle, PlanError};
+use crate::zone_cover::zone_cover;
+use crate::PlanError;
 use std::time::Instant;
 
 /// Optimises the whole mission at once with every obstacle known (the
@@ -27,7 +28,7 @@ pub fn plan_full_knowledge(
     let began = Instant::now();
     mission.validate()?;
     let inflated = mission.inflated_field();
-    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated.obstacles, deadline)
+    let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated, deadline)
         .into_iter()
         .collect();
     let receding = plan_mission(mission, deadline)?;
@@ -64,16 +65,18 @@ pub fn plan_full_knowledge(
 /// its graph cannot be built by `deadline`.
 fn guide_path(
     mission: &Mission,
-    inflated: &[Obstacle],
+    inflated: &ObstacleField,
     deadline: Option<Instant>,
 ) -> Option<Vec<QuadBezier>> {
     let circles: Vec<Circle> = inflated
+        .obstacles
         .iter()
         .filter(|o| o.is_static())
         .map(|o| Circle {
             center: o.center,
             radius: o.radius + 1.0,
         })
+        .chain(zone_cover(&inflated.zones, 1.0))
         .collect();
     let guide = GuideMap::build(mission.goal, circles, deadline)?;
     let limits = &mission.config.limits;

@@ -6,6 +6,7 @@ use super::Mission;
 use crate::bezier::Vec2;
 use crate::guidance::{Circle, Guidance, GuideMap};
 use crate::horizon::State;
+use crate::zone_cover::zone_cover;
 use std::time::Instant;
 
 /// What the aircraft has seen so far: every static obstacle that has come
@@ -64,6 +65,8 @@ impl<'m> MapMemory<'m> {
                 radius: o.radius + margin,
             })
             .chain(self.excluded.iter().copied())
+            // Charted, not sensed: every zone is known from the start.
+            .chain(zone_cover(&self.mission.field.zones, margin))
             .collect();
         // The map only grows, so the guide is extended by what is new rather
         // than built again. Out of time, the old guide stays: the mission
