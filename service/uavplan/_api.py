@@ -9,6 +9,7 @@ from Rust.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -211,7 +212,27 @@ def plan_window(
 def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
     if not isinstance(scenario, Mapping):
         raise InvalidInputError("scenario", "must be a mapping in the scenario-document format")
-    return scenario
+    if not _looks_geographic(scenario):
+        return scenario
+    # A geographic document (an origin, {lat, lon} positions, GeoJSON zones) is made local first;
+    # its warnings are Python warnings. `uavplan.airspace.localise(doc).answer(result.to_dict())`
+    # gives the answer in both frames.
+    from uavplan.airspace.document import localise
+
+    local = localise(scenario)
+    for message in local.warnings:
+        warnings.warn(message, stacklevel=3)
+    return local.scenario
+
+
+def _looks_geographic(doc: Mapping[str, Any]) -> bool:
+    """Cheaply, without importing the airspace libraries: the document uses a geographic form."""
+    return (
+        any(k in doc for k in ("origin", "start_time", "altitude"))
+        or isinstance(doc.get("no_fly_zones"), Mapping)
+        or isinstance(doc.get("start"), Mapping)
+        or isinstance(doc.get("goal"), Mapping)
+    )
 
 
 def plan_mission(

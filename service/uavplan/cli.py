@@ -46,6 +46,34 @@ def _load(path: str | None) -> dict[str, Any]:
     return doc
 
 
+class _AsGiven:
+    """A local document: planned and answered as it is (without the airspace libraries' import)."""
+
+    def __init__(self, scenario: dict[str, Any]) -> None:
+        self.scenario = scenario
+
+    def answer(self, result: dict[str, Any]) -> dict[str, Any]:
+        return result
+
+
+def _localised(doc: dict[str, Any]) -> Any:
+    """The document made local (a ``LocalScenario``); warnings go to stderr."""
+    from uavplan._api import _looks_geographic
+
+    if not _looks_geographic(doc):
+        return _AsGiven(doc)
+    from uavplan.airspace import GeoInputError
+    from uavplan.airspace.document import localise
+
+    try:
+        local = localise(doc)
+    except GeoInputError as e:
+        raise _Invalid(e.field, e.reason) from None
+    for message in local.warnings:
+        print(f"uavplan: warning: {message}", file=sys.stderr)
+    return local
+
+
 def _validate(doc: dict[str, Any]) -> dict[str, Any]:
     from uavplan.service.schemas import Scenario
 
@@ -122,12 +150,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     import uavplan
 
     try:
-        doc = _load(args.file)
+        local = _localised(_load(args.file))
+        doc = local.scenario
         if args.objective:
             doc = {**doc, "objective": args.objective}
         scenario = _validate(doc)
         fn = uavplan.plan_full_knowledge if args.full_knowledge else uavplan.plan_mission
-        result = fn(scenario, time_budget_ms=args.time_budget_ms).to_dict()
+        result = local.answer(fn(scenario, time_budget_ms=args.time_budget_ms).to_dict())
     except _Invalid as e:
         print(f"uavplan plan: invalid input: {e.field}: {e.reason}", file=sys.stderr)
         return EXIT_INVALID
@@ -208,13 +237,20 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     try:
         result = _load(args.result)
-        scenario = _load(args.scenario) if args.scenario else {}
-        settings = {"altitude": args.altitude, "tolerance": args.tolerance}
+        given = _load(args.scenario) if args.scenario else {}
+        scenario = _localised(given).scenario
+        # A geographic scenario, or the answer to one, names its own origin and start time.
+        geo = result.get("geo") or {}
+        origin = args.origin or given.get("origin") or geo.get("origin")
+        if origin is None:
+            raise _Invalid("--origin", "needed: neither the scenario nor the result names an origin")
+        altitude = args.altitude if args.altitude is not None else given.get("altitude", 50.0)
+        settings = {"altitude": altitude, "tolerance": args.tolerance}
         text = uavplan.export(
             result,
             args.format,
-            origin=args.origin,
-            start_time=args.start_time,
+            origin=origin,
+            start_time=args.start_time or given.get("start_time") or geo.get("start_time"),
             static_obstacles=scenario.get("static_obstacles", []),
             no_fly_zones=scenario.get("no_fly_zones", []),
             **settings,
@@ -312,11 +348,25 @@ def build_parser() -> argparse.ArgumentParser:
     # Checked by uavplan.export (a clear error naming the formats), so that building the parser does
     # not load the airspace libraries.
     ex.add_argument("--format", required=True, help="geojson, qgc-plan, wpl or f3548")
-    ex.add_argument("--origin", required=True, type=_origin, help="LAT,LON[,ALT] of the local frame's origin")
+    ex.add_argument(
+        "--origin",
+        default=None,
+        type=_origin,
+        help="LAT,LON[,ALT] of the local frame's origin (default: the scenario's or the result's)",
+    )
     ex.add_argument("--start-time", default=None, help="RFC 3339 time of mission time 0 (f3548 needs it)")
-    ex.add_argument("--altitude", type=float, default=50.0, help="flight height above the origin, m")
+    ex.add_argument(
+        "--altitude",
+        type=float,
+        default=None,
+        help="flight height above the origin, m (default: the scenario's, or 50)",
+    )
     ex.add_argument("--tolerance", type=_positive, default=0.5, help="polyline-to-curve distance, m")
-    ex.add_argument("--scenario", default=None, help="the scenario JSON, for its no-fly circles and zones")
+    ex.add_argument(
+        "--scenario",
+        default=None,
+        help="the scenario JSON (local or geographic), for its no-fly circles and zones",
+    )
     ex.add_argument("--out", default=None, help="write here rather than to stdout")
     ex.set_defaults(func=cmd_export)
 

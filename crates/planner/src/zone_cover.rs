@@ -130,7 +130,12 @@ fn boundary_edges(zones: &[NoFlyZone], margin: f64) -> Vec<BoundaryEdge> {
 }
 
 /// Adds discs until every sample of `e` lies at least δ = b/4 inside one.
-fn cover_edge(e: &BoundaryEdge, zones: &[NoFlyZone], edges: &[BoundaryEdge], discs: &mut Vec<Circle>) {
+fn cover_edge(
+    e: &BoundaryEdge,
+    zones: &[NoFlyZone],
+    edges: &[BoundaryEdge],
+    discs: &mut Vec<Circle>,
+) {
     let slack = 0.25 * e.bulge;
     let steps = (e.length / slack).ceil().max(1.0) as usize;
     let first_own = discs.len();
@@ -256,6 +261,8 @@ mod tests {
         check_cover(&zones, 0.0, MIN_BULGE);
         let edges = boundary_edges(&zones, 0.0);
         assert_eq!(edges.len(), 4);
-        assert!(edges.iter().all(|e| e.u.x.abs() < 1e-12 || e.u.y.abs() < 1e-12));
+        assert!(edges
+            .iter()
+            .all(|e| e.u.x.abs() < 1e-12 || e.u.y.abs() < 1e-12));
     }
 }

@@ -56,8 +56,7 @@ fn missions_fly_round_convex_zones_across_their_path_and_never_enter() {
             regular(Vec2::new(30.0, 32.0), 8.0, 5, 0.1),
             regular(Vec2::new(70.0, 66.0), 10.0, 3, 1.0),
         ],
-        // A long thin wall across the path (the guide does not see zones
-        // yet, so the window must find the way round the end itself).
+        // A long thin wall across the path: the guide leads round its end.
         vec![vec![
             Vec2::new(20.0, 75.0),
             Vec2::new(75.0, 20.0),
@@ -144,7 +143,12 @@ fn across_the_diagonal(s: [f64; 2], t: [f64; 2]) -> Vec<Vec2> {
     let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
     let across = Vec2::new(-1.0, 1.0) / 2f64.sqrt();
     let at = |s: f64, t: f64| Vec2::new(50.0, 50.0) + along * s + across * t;
-    vec![at(s[0], t[0]), at(s[1], t[0]), at(s[1], t[1]), at(s[0], t[1])]
+    vec![
+        at(s[0], t[0]),
+        at(s[1], t[0]),
+        at(s[1], t[1]),
+        at(s[0], t[1]),
+    ]
 }
 
 #[test]
@@ -175,17 +179,29 @@ fn the_guide_routes_round_a_cup_of_zones_open_toward_the_start() {
         .cost_to_go(mission.start)
         .expect("a way round exists")
         .distance_from(mission.start);
-    assert!(guided > straight + 5.0, "guide {guided} vs straight {straight}");
+    assert!(
+        guided > straight + 5.0,
+        "guide {guided} vs straight {straight}"
+    );
     // From inside the cup the guide leads out of the mouth, not through the
     // bottom: its first waypoint lies back toward the start.
     let inside = Vec2::new(50.0, 50.0);
     let to_go = guide.cost_to_go(inside).expect("a way out exists");
     let along = Vec2::new(1.0, 1.0) / 2f64.sqrt();
     let back = (to_go.waypoint - inside).dot(&along);
-    assert!(back < 0.0, "first waypoint {:?} is not toward the mouth", to_go.waypoint);
+    assert!(
+        back < 0.0,
+        "first waypoint {:?} is not toward the mouth",
+        to_go.waypoint
+    );
     assert!(to_go.distance_from(inside) > (mission.goal - inside).norm() + 20.0);
     let result = plan_mission(&mission, None).expect("valid mission");
-    assert_eq!(result.status, MissionStatus::ReachedGoal, "{:?}", result.reason);
+    assert_eq!(
+        result.status,
+        MissionStatus::ReachedGoal,
+        "{:?}",
+        result.reason
+    );
     let curves: Vec<QuadBezier> = result
         .segments
         .iter()

@@ -2,9 +2,10 @@
 GeoJSON, QGroundControl ``.plan``, ``QGC WPL 110`` and ASTM F3548-21 operational-intent volumes.
 
 The planner works in local metres east and north of an origin; :class:`GeoFrame` maps them to
-latitude and longitude through pymap3d's east-north-up tangent plane. Importing geographic
-scenarios (``origin``, {``lat``, ``lon``} positions, polygon no-fly zones, waypoint routes) is
-not built yet: see issue 19.
+latitude and longitude through pymap3d's east-north-up tangent plane. A geographic scenario
+(``origin``, {``lat``, ``lon``} positions, GeoJSON no-fly zones) is made local by
+:func:`uavplan.airspace.document.localise`. Waypoint routes and file imports are not built yet
+(issue 19).
 """
 
 from uavplan.airspace.exports import FORMATS, ExportOptions, export_mission

@@ -1,0 +1,320 @@
+"""Geographic scenario documents (issue 19): an origin, {lat, lon} positions and GeoJSON no-fly
+zones, non-convex and with holes, through the Python module and the CLI.
+
+The check is apart from the product: each GeoJSON polygon is projected by pyproj (a topocentric
+east-north-up pipeline, not pymap3d, which the product uses), and shapely tests every densely
+sampled point of the flown path and its backup against it."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import uavplan
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pyproj import Transformer
+from shapely.geometry import MultiPoint, Polygon
+from uavplan import cli
+from uavplan.airspace import GeoFrame, GeoInputError
+from uavplan.airspace.document import localise
+from uavplan.airspace.zones import convex_pieces
+
+
+def enu(origin: tuple[float, float, float]) -> Transformer:
+    lat, lon, alt = origin
+    return Transformer.from_pipeline(
+        "+proj=pipeline +step +proj=axisswap +order=2,1 +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+        "+step +proj=cart +ellps=WGS84 "
+        f"+step +proj=topocentric +ellps=WGS84 +lat_0={lat} +lon_0={lon} +h_0={alt}"
+    )
+
+
+def to_lon_lat(origin: tuple[float, float, float], ring: list[tuple[float, float]]) -> list[list[float]]:
+    """Local corners as a closed GeoJSON ring, through pymap3d (how a user would draw them)."""
+    frame = GeoFrame(*origin)
+    out = [[frame.to_geo(x, y)[1], frame.to_geo(x, y)[0]] for x, y in ring]
+    return [*out, out[0]]
+
+
+def projected(origin: tuple[float, float, float], ring: list[list[float]]) -> list[tuple[float, float]]:
+    t = enu(origin)
+    out = []
+    for lon, lat in ring:
+        e, n, _ = t.transform(lat, lon, origin[2])
+        out.append((e, n))
+    return out
+
+
+def star(cx: float, cy: float, radii: list[float], phase: float) -> list[tuple[float, float]]:
+    k = len(radii)
+    return [
+        (cx + r * math.cos(phase + 2 * math.pi * i / k), cy + r * math.sin(phase + 2 * math.pi * i / k))
+        for i, r in enumerate(radii)
+    ]
+
+
+def samples(segments: list[dict[str, Any]], per: int = 300) -> MultiPoint:
+    pts = []
+    for seg in segments:
+        p = np.array(seg["control_points"], dtype=float)
+        for s in np.linspace(0.0, 1.0, per):
+            pts.append((1 - s) ** 2 * p[0] + 2 * s * (1 - s) * p[1] + s**2 * p[2])
+    return MultiPoint(pts)
+
+
+def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
+    """A mission near a random origin: a non-convex star zone with a hole across the diagonal, a
+    second concave zone as a MultiPolygon and a circle, all in GeoJSON and {lat, lon}."""
+    rng = random.Random(seed)
+    origin = (rng.uniform(-60, 60), rng.uniform(-179, 179), rng.uniform(0, 2000))
+    frame = GeoFrame(*origin)
+    a = star(
+        50, 50, [rng.uniform(10, 22) if i % 2 else rng.uniform(5, 9) for i in range(10)], rng.uniform(0, 6)
+    )
+    hole = star(50, 50, [2.5] * 6, 0.0)
+    b = star(rng.uniform(20, 30), rng.uniform(65, 80), [rng.uniform(4, 9) for _ in range(7)], 0.0)
+    lat, lon, _ = frame.to_geo(0.0, 0.0)
+    goal_lat, goal_lon, _ = frame.to_geo(100.0, 100.0)
+    doc = {
+        "origin": list(origin),
+        "start": {"lat": lat, "lon": lon},
+        "goal": {"lat": goal_lat, "lon": goal_lon},
+        "static_obstacles": [
+            {"center": dict(zip(("lat", "lon"), frame.to_geo(80.0, 30.0)[:2], strict=True)), "radius": 6.0}
+        ],
+        "no_fly_zones": {
+            "type": "FeatureCollection",
+            "features": [
+                {
+                    "type": "Feature",
+                    "properties": {"name": "star"},
+                    "geometry": {
+                        "type": "Polygon",
+                        "coordinates": [to_lon_lat(origin, a), to_lon_lat(origin, hole[::-1])],
+                    },
+                },
+                {
+                    "type": "Feature",
+                    "properties": None,
+                    "geometry": {"type": "MultiPolygon", "coordinates": [[to_lon_lat(origin, b[::-1])]]},
+                },
+            ],
+        },
+    }
+    checked = [
+        Polygon(projected(origin, to_lon_lat(origin, a)), [projected(origin, to_lon_lat(origin, hole))]),
+        Polygon(projected(origin, to_lon_lat(origin, b))),
+    ]
+    return doc, checked
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_a_geographic_mission_never_enters_its_non_convex_zones_by_an_independent_projection(
+    seed: int,
+) -> None:
+    doc, polygons = geo_mission(seed)
+    local = localise(doc)
+    assert len(local.scenario["no_fly_zones"]) > 2, "the star and its hole must be split"
+    result = local.answer(uavplan.plan_mission(local.scenario).to_dict())
+    assert result["status"] == "reached_goal", result["reason"]
+    path = samples(result["segments"] + result["backup"])
+    for k, polygon in enumerate(polygons):
+        assert not path.intersects(polygon.buffer(-1e-6)), f"the path enters zone {k}"
+    # The answer's geographic path is the local one: pyproj takes its vertices back within a
+    # millimetre of points on the curves.
+    t = enu(tuple(doc["origin"]))
+    curve = samples(result["segments"], 2000)
+    for lat, lon, alt, _ in result["geo"]["path"][::7]:
+        e, n, _ = t.transform(lat, lon, alt)
+        assert curve.distance(MultiPoint([(e, n)])) < 0.6  # the answer's tolerance (0.5 m) and sampling
+
+
+def test_the_python_module_plans_a_geographic_document_directly() -> None:
+    doc, polygons = geo_mission(7)
+    d = uavplan.plan_mission(doc).to_dict()
+    assert d["status"] == "reached_goal"
+    assert not samples(d["segments"]).intersects(polygons[0].buffer(-1e-6))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    radii=st.lists(st.floats(4.0, 30.0), min_size=3, max_size=14),
+    phase=st.floats(0.0, 6.28),
+    hole=st.booleans(),
+)
+def test_convex_pieces_are_convex_cover_the_zone_exactly_and_the_core_accepts_them(
+    radii: list[float], phase: float, hole: bool
+) -> None:
+    shell = star(0.0, 0.0, radii, phase)
+    holes = [star(0.0, 0.0, [1.5] * 5, 0.3)] if hole and min(radii) > 3.0 else []
+    polygon = Polygon(shell, holes)
+    if not polygon.is_valid:
+        return
+    pieces = convex_pieces(polygon)
+    union = Polygon()
+    for p in pieces:
+        piece = Polygon(p)
+        assert piece.exterior.is_ccw
+        assert abs(piece.convex_hull.area - piece.area) <= 1e-9 * max(1.0, piece.area)
+        union = union.union(piece)
+    assert union.symmetric_difference(polygon).area <= 1e-7 * polygon.area
+    assert sum(Polygon(p).area for p in pieces) == pytest.approx(polygon.area, rel=1e-9)
+    # Every piece is a polygon the planner takes (it refuses non-convex, flat or repeated corners).
+    uavplan.plan_window(
+        state={"position": [-100.0, -100.0], "velocity": [10.0, 0.0], "time": 0.0},
+        goal=[-100.0, 100.0],
+        no_fly_zones=[{"vertices": [list(c) for c in p]} for p in pieces],
+    )
+
+
+def ring(*corners: tuple[float, float]) -> list[list[float]]:
+    return [list(c) for c in corners]
+
+
+@pytest.mark.parametrize(
+    "zones, field, reason",
+    [
+        (
+            {
+                "type": "FeatureCollection",
+                "features": [
+                    {
+                        "type": "Feature",
+                        "properties": {},
+                        "geometry": {
+                            "type": "Polygon",
+                            "coordinates": [ring((8, 47), (8.001, 47), (8.001, 47.001), (8, 47))],
+                        },
+                    },
+                    {
+                        "type": "Feature",
+                        "properties": {},
+                        "geometry": {
+                            "type": "Polygon",
+                            "coordinates": [ring((8, 47), (8.001, 47), (8.001, 47.001), (8, 47.001))],
+                        },
+                    },
+                ],
+            },
+            "no_fly_zones.features[1]",
+            "same start and end",
+        ),
+        (
+            {
+                "type": "Polygon",
+                "coordinates": [ring((8, 47), (8.001, 47.001), (8.001, 47), (8, 47.001), (8, 47))],
+            },
+            "no_fly_zones",
+            "Self-intersection",
+        ),
+        (
+            {"type": "Polygon", "coordinates": [ring((8, 47), (8.001, 47), (8, 47))]},
+            "no_fly_zones.coordinates",
+            "4",
+        ),
+        ({"type": "Point", "coordinates": [8, 47]}, "no_fly_zones.type", "Polygon"),
+        (
+            {
+                "type": "Feature",
+                "properties": {"altitude_lower": 100, "altitude_upper": 50},
+                "geometry": {
+                    "type": "Polygon",
+                    "coordinates": [ring((8, 47), (8.001, 47), (8.001, 47.001), (8, 47))],
+                },
+            },
+            "no_fly_zones.properties.altitude_upper",
+            "exceed",
+        ),
+    ],
+)
+def test_bad_geojson_zones_are_refused_naming_the_feature(zones: Any, field: str, reason: str) -> None:
+    doc = {"origin": [47.0, 8.0], "start": [0, 0], "goal": [100, 100], "no_fly_zones": zones}
+    with pytest.raises(GeoInputError) as e:
+        localise(doc)
+    assert e.value.field.startswith(field), e.value.field
+    assert reason in e.value.reason, e.value.reason
+    assert isinstance(e.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    "doc, field",
+    [
+        ({"origin": [91.0, 8.0]}, "origin.lat"),
+        ({"origin": [47.0, 181.0]}, "origin.lon"),
+        ({"origin": [47.0, 8.0], "goal": {"lat": -90.5, "lon": 8.0}}, "goal.lat"),
+        ({"origin": [47.0, 8.0], "start": {"lat": 47.0}}, "start"),
+        ({"goal": {"lat": 47.0, "lon": 8.0}}, "goal"),
+        ({"start_time": "2026-12-23T12:00:00Z"}, "start_time"),
+        ({"origin": [47.0, 8.0], "start_time": "noon"}, "start_time"),
+        ({"origin": [47.0, 8.0], "altitude": "high"}, "altitude"),
+    ],
+)
+def test_bad_geographic_fields_are_refused_naming_them(doc: dict[str, Any], field: str) -> None:
+    with pytest.raises(GeoInputError) as e:
+        localise(doc)
+    assert e.value.field == field
+
+
+def test_a_wide_mission_is_warned_and_a_zone_above_the_flight_is_left_out_saying_so() -> None:
+    square = ring((8.0, 47.0), (8.001, 47.0), (8.001, 47.001), (8.0, 47.001), (8.0, 47.0))
+    high = {
+        "type": "Feature",
+        "properties": {"name": "high", "altitude_lower": 900.0, "altitude_upper": 2000.0},
+        "geometry": {"type": "Polygon", "coordinates": [square]},
+    }
+    doc = {
+        "origin": [47.0, 8.0, 400.0],
+        "altitude": 100.0,
+        "start": [0, 0],
+        "goal": {"lat": 47.5, "lon": 8.5},
+        "no_fly_zones": {"type": "FeatureCollection", "features": [high]},
+    }
+    local = localise(doc)
+    assert local.scenario["no_fly_zones"] == []
+    assert any("high" in w and "left out" in w for w in local.warnings), local.warnings
+    assert any("distorts" in w for w in local.warnings), local.warnings
+    # Flying inside the band, the zone applies.
+    inside = localise({**doc, "altitude": 600.0, "goal": [100, 100]})
+    assert len(inside.scenario["no_fly_zones"]) == 1 and inside.warnings == []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            uavplan.plan_mission(doc, time_budget_ms=1.0)
+        except uavplan.PlanningError:
+            pass  # out of time: the warning came before planning
+    assert any("distorts" in str(w.message) for w in caught)
+
+
+def test_the_cli_plans_a_geographic_file_and_exports_it_without_an_origin(
+    tmp_path: Path, capsys: Any
+) -> None:
+    doc, polygons = geo_mission(11)
+    doc["start_time"] = "2026-12-23T12:00:00Z"
+    scenario, result = tmp_path / "geo.json", tmp_path / "result.json"
+    scenario.write_text(json.dumps(doc))
+    assert cli.main(["plan", str(scenario), "--out", str(result)]) == 0
+    answer = json.loads(result.read_text())
+    assert answer["geo"]["origin"]["lat"] == pytest.approx(doc["origin"][0])
+    assert answer["geo"]["path"][-1][3].startswith("2026-12-23T12:00:")
+    out = tmp_path / "mission.geojson"
+    assert (
+        cli.main(
+            ["export", "--format", "geojson", "--scenario", str(scenario), str(result), "--out", str(out)]
+        )
+        == 0
+    )
+    exported = json.loads(out.read_text())
+    zone_features = [f for f in exported["features"] if f["geometry"]["type"] == "Polygon"]
+    assert len(zone_features) >= 3  # the pieces of both zones and the circle
+    assert exported["features"][0]["properties"]["times"][0].startswith("2026-12-23T12:00:00")
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({**doc, "origin": [47.0, 200.0]}))
+    assert cli.main(["plan", str(bad)]) == cli.EXIT_INVALID
+    assert "origin.lon" in capsys.readouterr().err
