@@ -8,111 +8,21 @@ sampled point of the flown path and its backup against it."""
 from __future__ import annotations
 
 import json
-import math
-import random
 import warnings
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 import uavplan
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pyproj import Transformer
 from shapely.geometry import MultiPoint, Polygon
 from uavplan import cli
-from uavplan.airspace import GeoFrame, GeoInputError
+from uavplan.airspace import GeoInputError
 from uavplan.airspace.document import localise
 from uavplan.airspace.zones import convex_pieces
 
-
-def enu(origin: tuple[float, float, float]) -> Transformer:
-    lat, lon, alt = origin
-    return Transformer.from_pipeline(
-        "+proj=pipeline +step +proj=axisswap +order=2,1 +step +proj=unitconvert +xy_in=deg +xy_out=rad "
-        "+step +proj=cart +ellps=WGS84 "
-        f"+step +proj=topocentric +ellps=WGS84 +lat_0={lat} +lon_0={lon} +h_0={alt}"
-    )
-
-
-def to_lon_lat(origin: tuple[float, float, float], ring: list[tuple[float, float]]) -> list[list[float]]:
-    """Local corners as a closed GeoJSON ring, through pymap3d (how a user would draw them)."""
-    frame = GeoFrame(*origin)
-    out = [[frame.to_geo(x, y)[1], frame.to_geo(x, y)[0]] for x, y in ring]
-    return [*out, out[0]]
-
-
-def projected(origin: tuple[float, float, float], ring: list[list[float]]) -> list[tuple[float, float]]:
-    t = enu(origin)
-    out = []
-    for lon, lat in ring:
-        e, n, _ = t.transform(lat, lon, origin[2])
-        out.append((e, n))
-    return out
-
-
-def star(cx: float, cy: float, radii: list[float], phase: float) -> list[tuple[float, float]]:
-    k = len(radii)
-    return [
-        (cx + r * math.cos(phase + 2 * math.pi * i / k), cy + r * math.sin(phase + 2 * math.pi * i / k))
-        for i, r in enumerate(radii)
-    ]
-
-
-def samples(segments: list[dict[str, Any]], per: int = 300) -> MultiPoint:
-    pts = []
-    for seg in segments:
-        p = np.array(seg["control_points"], dtype=float)
-        for s in np.linspace(0.0, 1.0, per):
-            pts.append((1 - s) ** 2 * p[0] + 2 * s * (1 - s) * p[1] + s**2 * p[2])
-    return MultiPoint(pts)
-
-
-def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
-    """A mission near a random origin: a non-convex star zone with a hole across the diagonal, a
-    second concave zone as a MultiPolygon and a circle, all in GeoJSON and {lat, lon}."""
-    rng = random.Random(seed)
-    origin = (rng.uniform(-60, 60), rng.uniform(-179, 179), rng.uniform(0, 2000))
-    frame = GeoFrame(*origin)
-    a = star(
-        50, 50, [rng.uniform(10, 22) if i % 2 else rng.uniform(5, 9) for i in range(10)], rng.uniform(0, 6)
-    )
-    hole = star(50, 50, [2.5] * 6, 0.0)
-    b = star(rng.uniform(20, 30), rng.uniform(65, 80), [rng.uniform(4, 9) for _ in range(7)], 0.0)
-    lat, lon, _ = frame.to_geo(0.0, 0.0)
-    goal_lat, goal_lon, _ = frame.to_geo(100.0, 100.0)
-    doc = {
-        "origin": list(origin),
-        "start": {"lat": lat, "lon": lon},
-        "goal": {"lat": goal_lat, "lon": goal_lon},
-        "static_obstacles": [
-            {"center": dict(zip(("lat", "lon"), frame.to_geo(80.0, 30.0)[:2], strict=True)), "radius": 6.0}
-        ],
-        "no_fly_zones": {
-            "type": "FeatureCollection",
-            "features": [
-                {
-                    "type": "Feature",
-                    "properties": {"name": "star"},
-                    "geometry": {
-                        "type": "Polygon",
-                        "coordinates": [to_lon_lat(origin, a), to_lon_lat(origin, hole[::-1])],
-                    },
-                },
-                {
-                    "type": "Feature",
-                    "properties": None,
-                    "geometry": {"type": "MultiPolygon", "coordinates": [[to_lon_lat(origin, b[::-1])]]},
-                },
-            ],
-        },
-    }
-    checked = [
-        Polygon(projected(origin, to_lon_lat(origin, a)), [projected(origin, to_lon_lat(origin, hole))]),
-        Polygon(projected(origin, to_lon_lat(origin, b))),
-    ]
-    return doc, checked
+from bench.geographic import enu, geo_mission, samples, star
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])

@@ -1,0 +1,137 @@
+"""Geographic missions (issue 19), checked apart from the product.
+
+    python -m bench.geographic --first-seed 1001 --count 100
+
+Each mission lies near a random origin (latitude within ±60°, any longitude, up to 2 km high): a
+non-convex star zone with a hole across the way, a concave zone given as a MultiPolygon, and a
+circle, all as GeoJSON and {lat, lon}. Each GeoJSON polygon is projected by pyproj (a topocentric
+east-north-up pipeline, not pymap3d, which the product uses), and shapely tests every densely
+sampled point of the flown path and its backup against it. The tests use seeds 1 to 11.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import random
+from typing import Any
+
+import numpy as np
+from pyproj import Transformer
+from shapely.geometry import MultiPoint, Polygon
+from uavplan.airspace import GeoFrame
+
+
+def enu(origin: tuple[float, float, float]) -> Transformer:
+    lat, lon, alt = origin
+    return Transformer.from_pipeline(
+        "+proj=pipeline +step +proj=axisswap +order=2,1 +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+        "+step +proj=cart +ellps=WGS84 "
+        f"+step +proj=topocentric +ellps=WGS84 +lat_0={lat} +lon_0={lon} +h_0={alt}"
+    )
+
+
+def to_lon_lat(origin: tuple[float, float, float], ring: list[tuple[float, float]]) -> list[list[float]]:
+    """Local corners as a closed GeoJSON ring, through pymap3d (how a user would draw them)."""
+    frame = GeoFrame(*origin)
+    out = [[frame.to_geo(x, y)[1], frame.to_geo(x, y)[0]] for x, y in ring]
+    return [*out, out[0]]
+
+
+def projected(origin: tuple[float, float, float], ring: list[list[float]]) -> list[tuple[float, float]]:
+    t = enu(origin)
+    out = []
+    for lon, lat in ring:
+        e, n, _ = t.transform(lat, lon, origin[2])
+        out.append((e, n))
+    return out
+
+
+def star(cx: float, cy: float, radii: list[float], phase: float) -> list[tuple[float, float]]:
+    k = len(radii)
+    return [
+        (cx + r * math.cos(phase + 2 * math.pi * i / k), cy + r * math.sin(phase + 2 * math.pi * i / k))
+        for i, r in enumerate(radii)
+    ]
+
+
+def samples(segments: list[dict[str, Any]], per: int = 300) -> MultiPoint:
+    pts = []
+    for seg in segments:
+        p = np.array(seg["control_points"], dtype=float)
+        for s in np.linspace(0.0, 1.0, per):
+            pts.append((1 - s) ** 2 * p[0] + 2 * s * (1 - s) * p[1] + s**2 * p[2])
+    return MultiPoint(pts)
+
+
+def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
+    """A mission near a random origin: a non-convex star zone with a hole across the diagonal, a
+    second concave zone as a MultiPolygon and a circle, all in GeoJSON and {lat, lon}."""
+    rng = random.Random(seed)
+    origin = (rng.uniform(-60, 60), rng.uniform(-179, 179), rng.uniform(0, 2000))
+    frame = GeoFrame(*origin)
+    a = star(
+        50, 50, [rng.uniform(10, 22) if i % 2 else rng.uniform(5, 9) for i in range(10)], rng.uniform(0, 6)
+    )
+    hole = star(50, 50, [2.5] * 6, 0.0)
+    b = star(rng.uniform(20, 30), rng.uniform(65, 80), [rng.uniform(4, 9) for _ in range(7)], 0.0)
+    lat, lon, _ = frame.to_geo(0.0, 0.0)
+    goal_lat, goal_lon, _ = frame.to_geo(100.0, 100.0)
+    doc = {
+        "origin": list(origin),
+        "start": {"lat": lat, "lon": lon},
+        "goal": {"lat": goal_lat, "lon": goal_lon},
+        "static_obstacles": [
+            {"center": dict(zip(("lat", "lon"), frame.to_geo(80.0, 30.0)[:2], strict=True)), "radius": 6.0}
+        ],
+        "no_fly_zones": {
+            "type": "FeatureCollection",
+            "features": [
+                {
+                    "type": "Feature",
+                    "properties": {"name": "star"},
+                    "geometry": {
+                        "type": "Polygon",
+                        "coordinates": [to_lon_lat(origin, a), to_lon_lat(origin, hole[::-1])],
+                    },
+                },
+                {
+                    "type": "Feature",
+                    "properties": None,
+                    "geometry": {"type": "MultiPolygon", "coordinates": [[to_lon_lat(origin, b[::-1])]]},
+                },
+            ],
+        },
+    }
+    checked = [
+        Polygon(projected(origin, to_lon_lat(origin, a)), [projected(origin, to_lon_lat(origin, hole))]),
+        Polygon(projected(origin, to_lon_lat(origin, b))),
+    ]
+    return doc, checked
+
+
+def main(argv: list[str] | None = None) -> int:
+    import uavplan
+    from uavplan.airspace.document import localise
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--first-seed", type=int, default=1001)
+    ap.add_argument("--count", type=int, default=100)
+    args = ap.parse_args(argv)
+    arrived = entered = 0
+    for seed in range(args.first_seed, args.first_seed + args.count):
+        doc, polygons = geo_mission(seed)
+        result = uavplan.plan_mission(localise(doc).scenario).to_dict()
+        arrived += result["status"] == "reached_goal"
+        path = samples(result["segments"] + result["backup"])
+        bad = sum(bool(path.intersects(p.buffer(-1e-6))) for p in polygons)
+        entered += bad
+        if result["status"] != "reached_goal" or bad:
+            print(f"seed {seed}: {result['status']} ({result['reason']}), {bad} zones entered")
+    last = args.first_seed + args.count - 1
+    print(f"seeds {args.first_seed}..{last}: {arrived}/{args.count} arrived; {entered} zone incursions")
+    return 0 if arrived == args.count and entered == 0 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
