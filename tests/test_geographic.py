@@ -8,6 +8,7 @@ sampled point of the flown path and its backup against it."""
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -228,3 +229,61 @@ def test_the_cli_plans_a_geographic_file_and_exports_it_without_an_origin(
     bad.write_text(json.dumps({**doc, "origin": [47.0, 200.0]}))
     assert cli.main(["plan", str(bad)]) == cli.EXIT_INVALID
     assert "origin.lon" in capsys.readouterr().err
+
+
+def test_the_service_plans_a_geographic_mission_and_answers_in_both_frames() -> None:
+    from fastapi.testclient import TestClient
+    from uavplan.service.app import create_app
+    from uavplan.service.settings import Settings
+
+    client = TestClient(create_app(Settings()))
+    doc, polygons = geo_mission(21)
+    doc["start_time"] = "2026-12-23T12:00:00+01:00"
+    r = client.post("/missions", json=doc)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["status"] == "reached_goal"
+    assert not samples(body["segments"] + body["backup"]).intersects(polygons[0].buffer(-1e-6))
+    assert body["geo"]["start_time"] == "2026-12-23T11:00:00.000000Z"
+    assert body["geo"]["zone_sources"][0].startswith("no_fly_zones.features[0]")
+    for bad, field in [
+        ({**doc, "origin": [47.0, 200.0]}, "origin.lon"),
+        ({**doc, "start_time": "noon"}, "start_time"),
+        (
+            {
+                **doc,
+                "no_fly_zones": {
+                    "type": "Polygon",
+                    "coordinates": [[[8, 47], [8.001, 47.001], [8.001, 47], [8, 47.001], [8, 47]]],
+                },
+            },
+            "no_fly_zones",
+        ),
+        ({k: v for k, v in doc.items() if k not in ("origin", "start_time")}, "no_fly_zones"),
+        ({"start": doc["start"], "goal": [100, 100]}, "start"),
+    ]:
+        r = client.post("/missions", json=bad)
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"][0]["field"] == field, r.json()
+
+
+def test_the_service_flies_a_waypoint_route_and_refuses_a_bad_waypoint() -> None:
+    from fastapi.testclient import TestClient
+    from uavplan.service.app import create_app
+    from uavplan.service.settings import Settings
+
+    client = TestClient(create_app(Settings()))
+    route = [[80.0, 10.0], [20.0, 90.0]]
+    r = client.post(
+        "/missions", json={"start": [0, 0], "goal": [100, 100], "waypoints": [{"position": p} for p in route]}
+    )
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["status"] == "reached_goal"
+    points = list(samples(body["segments"], 500).geoms)
+    first = next(k for k, p in enumerate(points) if math.dist((p.x, p.y), route[0]) <= 5.0)
+    assert any(math.dist((p.x, p.y), route[1]) <= 5.0 for p in points[first:])
+    r = client.post("/missions", json={"waypoints": [{"position": [50, 50], "radius": 0}]})
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints.0.radius"
+    r = client.post("/missions", json={"mode": "full_knowledge", "waypoints": [{"position": [50, 50]}]})
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints", r.text

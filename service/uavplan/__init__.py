@@ -5,7 +5,8 @@ that turns Python values into the core's documents. The results
 (``WindowResult``, ``MissionResult``, with numpy getters, and the
 ``PlannedPath`` that each result is and its ``backup`` is) and the exceptions
 are the core's own classes. Units: metres, seconds, m/s, joules.
-``export`` writes a mission in the airspace's formats (GeoJSON, QGroundControl, WPL, ASTM
+``load`` reads a QGroundControl, WPL or GeoJSON mission file and ``export`` writes a mission in
+the airspace's formats (GeoJSON, QGroundControl, WPL, ASTM
 F3548), in WGS84 from a named origin (:mod:`uavplan.airspace`).
 """
 
@@ -42,10 +43,16 @@ from uavplan._core import (
 if TYPE_CHECKING:
     from uavplan.airspace import GeoFrame, GeoInputError
     from uavplan.airspace import export_mission as export
+    from uavplan.airspace import load_mission as load
 
 #: Names served by :mod:`uavplan.airspace`, loaded on first use: its libraries (shapely,
 #: uas-standards, pymap3d) take about as long to import as the rest of the package.
-_AIRSPACE = {"GeoFrame": "GeoFrame", "GeoInputError": "GeoInputError", "export": "export_mission"}
+_AIRSPACE = {
+    "GeoFrame": "GeoFrame",
+    "GeoInputError": "GeoInputError",
+    "export": "export_mission",
+    "load": "load_mission",
+}
 
 
 def __getattr__(name: str) -> Any:
@@ -75,6 +82,7 @@ __all__ = [
     "WindowResult",
     "defaults",
     "export",
+    "load",
     "plan_fleet_mission",
     "plan_fleet_window",
     "plan_full_knowledge",

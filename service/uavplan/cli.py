@@ -46,6 +46,33 @@ def _load(path: str | None) -> dict[str, Any]:
     return doc
 
 
+#: Mission files read by ``uavplan.airspace.imports`` rather than as scenario documents.
+MISSION_FILE_SUFFIXES = (".plan", ".waypoints", ".txt", ".wpl", ".geojson")
+
+
+def _load_mission(path: str | None) -> dict[str, Any]:
+    """A scenario document, or a mission file (QGroundControl ``.plan``, ``QGC WPL 110``, GeoJSON)
+    read as one; what an import does not carry over is warned on stderr."""
+    is_file = path is not None and path != "-" and Path(path).suffix.lower() in MISSION_FILE_SUFFIXES
+    doc = None if is_file else _load(path)
+    if doc is not None and doc.get("fileType") != "Plan" and doc.get("type") != "FeatureCollection":
+        return doc
+    from uavplan.airspace import GeoInputError, imports
+
+    try:
+        if doc is None:
+            imported = imports.load(str(path))
+        elif doc.get("fileType") == "Plan":
+            imported = imports.from_qgc_plan(doc)
+        else:
+            imported = imports.from_geojson(doc)
+    except GeoInputError as e:
+        raise _Invalid(e.field, e.reason) from None
+    for message in imported.warnings:
+        print(f"uavplan: warning: {message}", file=sys.stderr)
+    return imported.scenario
+
+
 class _AsGiven:
     """A local document: planned and answered as it is (without the airspace libraries' import)."""
 
@@ -150,7 +177,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     import uavplan
 
     try:
-        local = _localised(_load(args.file))
+        local = _localised(_load_mission(args.file))
         doc = local.scenario
         if args.objective:
             doc = {**doc, "objective": args.objective}
@@ -237,7 +264,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     try:
         result = _load(args.result)
-        given = _load(args.scenario) if args.scenario else {}
+        given = _load_mission(args.scenario) if args.scenario else {}
         scenario = _localised(given).scenario
         # A geographic scenario, or the answer to one, names its own origin and start time.
         geo = result.get("geo") or {}

@@ -61,6 +61,7 @@ fn window(c: &mut Criterion) {
                             guide_cache: None,
                             warm_start: Some(&flown.segments[4..7]),
                             deadline: None,
+                            leg: None,
                         };
                         black_box(plan_window(&req).map(|p| p.segments.len()))
                     },

@@ -81,6 +81,7 @@ fn window(mission: &Mission, budget_ms: u64) {
         guide_cache: None,
         warm_start: None,
         deadline: Some(began + Duration::from_millis(budget_ms)),
+        leg: None,
     };
     let plan = plan_window(&req);
     let took = began.elapsed().as_secs_f64() * 1e3;

@@ -34,6 +34,7 @@ fn main() {
             guide_cache: None,
             warm_start: None,
             deadline: None,
+            leg: None,
         };
         let plan = plan_window(&req).expect("a plan");
         let starts: Vec<String> = plan

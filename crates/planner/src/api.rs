@@ -475,6 +475,7 @@ pub fn run_window(
         guide_cache: Some(guides),
         warm_start: doc.warm_start.as_ref().map(|_| &warm[..]),
         deadline: deadline(doc.time_budget_ms)?,
+        leg: None,
     };
     match plan_window_accounted(&req) {
         Ok(plan) => Ok(WindowResponseDoc::from_plan(&plan)),

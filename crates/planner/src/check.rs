@@ -111,6 +111,12 @@ pub enum Violation {
         /// negative within the margin, below −margin inside.
         clearance: f64,
     },
+    /// The planned segments pass farther from the window's waypoint than
+    /// its acceptance radius.
+    MissedWaypoint {
+        /// By how much, m.
+        distance: f64,
+    },
     /// Segments `joint − 1` and `joint` do not meet with a common point and
     /// tangent (C1).
     Discontinuous {
@@ -145,6 +151,7 @@ impl Violation {
             Violation::TooSlow { speed, .. } => limits.min_speed() - speed,
             Violation::TooFast { speed, .. } => speed - limits.max_speed(),
             Violation::Discontinuous { mismatch, .. } => *mismatch,
+            Violation::MissedWaypoint { distance } => *distance,
         }
     }
 }

@@ -23,6 +23,7 @@ pub mod quadrature;
 pub mod sampling;
 pub mod scenario;
 pub mod scp;
+pub mod waypoint;
 pub mod zone;
 pub mod zone_cover;
 

@@ -293,6 +293,25 @@ impl ObstacleField {
                 .map(|(_, id)| *id)
         })
     }
+
+    /// The static circle (grown by `margin`) or zone that covers the whole
+    /// disc of `radius` about `point`: nothing outside them lies within
+    /// `radius` of `point`.
+    pub fn static_cover(&self, point: Vec2, radius: f64, margin: f64) -> Option<ObstacleId> {
+        let circle = self
+            .obstacles
+            .iter()
+            .zip(&self.ids)
+            .find(|(o, _)| o.is_static() && (o.center - point).norm() + radius <= o.radius + margin)
+            .map(|(_, id)| *id);
+        circle.or_else(|| {
+            self.zones
+                .iter()
+                .zip(&self.zone_ids)
+                .find(|(z, _)| z.contains(point) && z.depth(point) >= radius)
+                .map(|(_, id)| *id)
+        })
+    }
 }
 
 #[cfg(test)]

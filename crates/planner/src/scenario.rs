@@ -55,6 +55,22 @@ pub struct NoFlyZoneDoc {
     pub vertices: Vec<[f64; 2]>,
 }
 
+/// A via point, as `waypoints` lists them: passed in order before the goal
+/// when the flown path comes within `radius` of `position`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointDoc {
+    /// [x, y], m.
+    pub position: [f64; 2],
+    /// Acceptance radius, m, > 0.
+    #[serde(default = "default_acceptance_radius")]
+    pub radius: f64,
+}
+
+fn default_acceptance_radius() -> f64 {
+    crate::waypoint::DEFAULT_ACCEPTANCE_RADIUS
+}
+
 /// Another aircraft's predicted flight, as `trajectory_obstacles` lists
 /// them: a chain of segments flown one after another from the first's
 /// `start_time`, each over `limits.segment_time`, whose last `lap` segments
@@ -123,6 +139,9 @@ pub struct Scenario {
     pub trajectory_obstacles: Vec<TrajectoryObstacleDoc>,
     /// Convex polygons that never move (see `NoFlyZoneDoc`).
     pub no_fly_zones: Vec<NoFlyZoneDoc>,
+    /// Via points passed in order before the goal (see `WaypointDoc`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub waypoints: Vec<WaypointDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
     /// How many segments each window plans (the paper's m; bounds: `bounds::SEGMENTS_PER_WINDOW`); only the first is flown.
@@ -170,6 +189,7 @@ impl Default for Scenario {
             dynamic_obstacles: Vec::new(),
             trajectory_obstacles: Vec::new(),
             no_fly_zones: Vec::new(),
+            waypoints: Vec::new(),
             limits: config.limits,
             segments_per_window: config.segments_per_window,
             objective: config.objective,
@@ -327,6 +347,14 @@ impl Scenario {
             field: self.field(),
             config: self.config(),
             max_steps: self.max_steps,
+            waypoints: self
+                .waypoints
+                .iter()
+                .map(|w| crate::waypoint::Waypoint {
+                    position: v(w.position),
+                    radius: w.radius,
+                })
+                .collect(),
         }
     }
 

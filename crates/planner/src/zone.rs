@@ -167,7 +167,7 @@ impl NoFlyZone {
 
     /// How deep `p` lies inside: the least distance to an edge's line,
     /// positive inside, negative outside.
-    fn depth(&self, p: Vec2) -> f64 {
+    pub fn depth(&self, p: Vec2) -> f64 {
         self.edges()
             .map(|e| -e.n.dot(&(p - e.a)))
             .fold(f64::INFINITY, f64::min)

@@ -36,6 +36,7 @@ fn window_to_the_goal<'a>(
         guide_cache: None,
         warm_start: None,
         deadline: None,
+        leg: None,
     }
 }
 
@@ -423,6 +424,7 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         guide_cache: None,
         warm_start: None,
         deadline: None,
+        leg: None,
     };
     assert!(matches!(
         plan_window(&req),
@@ -437,6 +439,7 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         field,
         config,
         max_steps: None,
+        waypoints: Vec::new(),
     };
     let result = plan_mission(&mission, None).expect("a valid mission");
     assert_eq!(result.status, MissionStatus::NoSafePlan);
@@ -496,6 +499,7 @@ proptest! {
             guide_cache: None,
             warm_start: None,
             deadline: None,
+            leg: None,
         };
         match plan_window(&req) {
             Ok(plan) => {

@@ -3,8 +3,8 @@
 A scenario document is geographic when it names ``origin`` ([lat, lon], [lat, lon, alt] or
 {lat, lon, alt}, degrees and m above the WGS84 ellipsoid). Then:
 
-- ``start``, ``goal`` and each obstacle's ``center`` may be {``lat``, ``lon``, ``alt``?} as well as
-  local [east, north] metres;
+- ``start``, ``goal``, each waypoint's ``position`` and each obstacle's ``center`` may be
+  {``lat``, ``lon``, ``alt``?} as well as local [east, north] metres;
 - ``no_fly_zones`` may be GeoJSON (:mod:`uavplan.airspace.zones`);
 - ``start_time`` (RFC 3339) gives the absolute time of mission time 0;
 - ``altitude`` (m above the origin) is the flight's height, against which zones' altitude bands
@@ -19,6 +19,7 @@ warning. Velocities stay m/s east and north.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import datetime, timedelta
@@ -110,6 +111,13 @@ def localise(doc: Mapping[str, Any]) -> LocalScenario:
                 else o
                 for i, o in enumerate(out[kind])
             ]
+    if isinstance(out.get("waypoints"), list):
+        out["waypoints"] = [
+            {**w, "position": position(w["position"], f"waypoints[{i}].position")}
+            if isinstance(w, Mapping) and "position" in w
+            else w
+            for i, w in enumerate(out["waypoints"])
+        ]
     if is_geojson(out.get("no_fly_zones")):
         out["no_fly_zones"] = _local_zones(parse(out["no_fly_zones"]), local)
     local.warnings += _distortion(frame, points, out.get("no_fly_zones"))
@@ -165,11 +173,15 @@ def _local_zones(zones: list[GeoZone], local: LocalScenario) -> list[dict[str, A
 
 
 def _distortion(frame: GeoFrame, points: list[tuple[str, tuple[float, float]]], zones: Any) -> list[str]:
+    # Local zones come as the user wrote them, not yet validated: only numeric pairs count here.
     corners = [
         ("no_fly_zones", (float(v[0]), float(v[1])))
         for z in (zones if isinstance(zones, list) else [])
-        if isinstance(z, Mapping)
-        for v in z.get("vertices", [])
+        if isinstance(z, Mapping) and isinstance(z.get("vertices"), list)
+        for v in z["vertices"]
+        if isinstance(v, list | tuple)
+        and len(v) == 2
+        and all(isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in v)
     ]
     worst = max(((frame.plane_error(*xy), name) for name, xy in points + corners), default=None)
     if worst is None or worst[0] <= PLANE_TOLERANCE_M:

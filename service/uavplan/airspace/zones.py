@@ -23,6 +23,9 @@ from uavplan.airspace.frame import GeoFrame, GeoInputError
 
 #: The GeoJSON types ``no_fly_zones`` accepts.
 GEOJSON_TYPES = ("Polygon", "MultiPolygon", "Feature", "FeatureCollection")
+#: Most positions all of a document's GeoJSON zones may have together: splitting is
+#: superlinear in them, and a request must not buy unbounded work.
+MAX_GEOJSON_POSITIONS = 20_000
 
 Ring = list[tuple[float, float]]
 
@@ -63,6 +66,9 @@ def parse(value: Mapping[str, Any], field: str = "no_fly_zones") -> list[GeoZone
         "Feature": Feature[Polygon | MultiPolygon, dict[str, Any]],
         "FeatureCollection": FeatureCollection[Feature[Polygon | MultiPolygon, dict[str, Any]]],
     }[kind]
+    positions = _count_positions(value)
+    if positions > MAX_GEOJSON_POSITIONS:
+        raise GeoInputError(field, f"has {positions} positions, more than {MAX_GEOJSON_POSITIONS}")
     try:
         parsed = TypeAdapter(model).validate_python(dict(value))
     except ValidationError as e:
@@ -73,6 +79,22 @@ def parse(value: Mapping[str, Any], field: str = "no_fly_zones") -> list[GeoZone
     for z in zones:
         _check_valid(z)
     return zones
+
+
+def _count_positions(value: object) -> int:
+    """Positions ([lon, lat, ...] lists of numbers) anywhere in a JSON value, counted without
+    recursion so that deep nesting cannot exhaust the stack."""
+    count, stack = 0, [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, Mapping):
+            stack.extend(v.values())
+        elif isinstance(v, list):
+            if v and all(isinstance(c, int | float) for c in v):
+                count += 1
+            else:
+                stack.extend(v)
+    return count
 
 
 def _zones(doc: dict[str, Any], field: str) -> Iterator[GeoZone]:

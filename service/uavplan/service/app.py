@@ -430,12 +430,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"max_steps": cap} if core_default > cap else {}
 
     def answer(
-        result: uavplan.WindowResult | uavplan.MissionResult, samples_hz: float | None
+        result: uavplan.WindowResult | uavplan.MissionResult, samples_hz: float | None, local: Any = None
     ) -> JSONResponse:
-        """The JSON answer of a result, rendered where it is called (on the solver thread)."""
+        """The JSON answer of a result, rendered where it is called (on the solver thread); with
+        the ``LocalScenario`` of a geographic request, in both frames."""
         doc = result.to_dict()
         if samples_hz is not None:
             doc["samples"] = samples(result, samples_hz)
+        if local is not None:
+            doc = local.answer(doc)
         return PlanJSONResponse(doc)
 
     def samples(result: uavplan.WindowResult | uavplan.MissionResult, rate_hz: float) -> list[dict[str, Any]]:
@@ -526,7 +529,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         budget = settings.mission_budget(req.time_budget_ms)
 
         def job(ms: float) -> JSONResponse:
-            return answer(fn(doc, time_budget_ms=ms, planner=planner), req.samples_hz)
+            return answer(fn(doc, time_budget_ms=ms, planner=planner), req.samples_hz, req.geographic())
 
         try:
             return timed(request, await solve("mission", request, budget, job))

@@ -14,17 +14,23 @@ the core's documents through unchanged, so they allow extra fields.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+import re
+from typing import Annotated, Any, Literal, Self
 
 from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
+    ModelWrapValidatorHandler,
+    PrivateAttr,
     StrictBool,
+    ValidationError,
     ValidationInfo,
     field_validator,
+    model_validator,
 )
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from uavplan import defaults as _core_defaults
 from uavplan import scenarios as _scenarios
@@ -42,6 +48,8 @@ MIN_SEGMENT_TIME = 1e-3
 HARD_MAX_OBSTACLES = 100_000
 #: Corners of one no-fly zone.
 MAX_ZONE_VERTICES = 1_000
+#: Most waypoints a mission may list.
+MAX_WAYPOINTS = 1_000
 #: A ``/plan`` goal this close to ``state.position`` is the start itself (422 naming ``goal``), m.
 GOAL_AT_START_M = 1e-6
 #: Most samples a ``samples_hz`` request may produce.
@@ -125,6 +133,13 @@ class NoFlyZone(Strict):
         max_length=MAX_ZONE_VERTICES,
         description="corners [x, y] of a convex polygon, metres, in order (either winding), "
         "none repeated or collinear; never entered and kept safety_margin from",
+    )
+
+
+class Waypoint(Strict):
+    position: Point = Field(description="[x, y], metres: a via point passed before the goal")
+    radius: PositiveLength = Field(
+        default=5.0, description="acceptance radius, m: passed when the flown path comes this close"
     )
 
 
@@ -319,9 +334,35 @@ class PlanRequest(Strict):
         }
 
 
+class GeoPosition(Strict):
+    lat: float = Field(ge=-90.0, le=90.0, description="degrees")
+    lon: float = Field(ge=-180.0, le=180.0, description="degrees")
+    alt: float = Field(default=0.0, ge=-1e4, le=1e5, description="m above the WGS84 ellipsoid")
+
+
+GEO_NOTE = (
+    "With an origin, the document is geographic: start, goal, waypoint positions and obstacle "
+    "centres may also be {lat, lon, alt?}, and no_fly_zones GeoJSON (see docs/guide.md#geographic-documents)."
+)
+
+
+def _error_loc(field: str) -> tuple[str | int, ...]:
+    """``no_fly_zones.features[2].geometry`` as a pydantic location."""
+    return tuple(int(p) if p.isdigit() else p for p in re.findall(r"[^.\[\]]+", field))
+
+
 class Scenario(Strict):
     """The scenario document (as ``uavplan.scenarios`` and ``GET /scenarios/{kind}`` give it)."""
 
+    origin: tuple[float, float] | tuple[float, float, float] | GeoPosition | None = Field(
+        default=None, description="[lat, lon, alt?] of the local frame's origin. " + GEO_NOTE
+    )
+    start_time: Annotated[str, Field(max_length=64)] | None = Field(
+        default=None, description="RFC 3339 time of mission time 0 (geographic documents)"
+    )
+    altitude: float | None = Field(
+        default=None, ge=-1e4, le=1e5, description="flight height above the origin, m (geographic documents)"
+    )
     name: Annotated[str, Field(max_length=200)] | None = None
     start: Point = _scenarios.START
     goal: Point = _scenarios.GOAL
@@ -333,6 +374,11 @@ class Scenario(Strict):
     )
     no_fly_zones: list[NoFlyZone] = Field(
         default_factory=list, max_length=HARD_MAX_OBSTACLES, description="convex polygons that never move"
+    )
+    waypoints: list[Waypoint] = Field(
+        default_factory=list,
+        max_length=MAX_WAYPOINTS,
+        description="via points passed in order before the goal (receding horizon only)",
     )
     limits: Limits = Field(default_factory=Limits)
     segments_per_window: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
@@ -353,9 +399,40 @@ class Scenario(Strict):
     def _start_velocity_moving(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
         return _nonzero(v)
 
+    _local: Any = PrivateAttr(default=None)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _geographic(cls, data: Any, handler: ModelWrapValidatorHandler[Self]) -> Self:
+        """A geographic document is made local before its fields are validated; what the answer
+        needs to speak both frames is kept (``geographic``)."""
+        from uavplan._api import _looks_geographic
+
+        if not isinstance(data, dict) or not _looks_geographic(data):
+            return handler(data)
+        from uavplan.airspace import GeoInputError
+        from uavplan.airspace.document import GEO_FIELDS, localise
+
+        try:
+            local = localise(data)
+        except GeoInputError as e:
+            error = PydanticCustomError("geographic", "{reason}", {"reason": e.reason})
+            details = InitErrorDetails(type=error, loc=_error_loc(e.field), input=data)
+            raise ValidationError.from_exception_data(cls.__name__, [details]) from None
+        model = handler({**local.scenario, **{k: data[k] for k in GEO_FIELDS if k in data}})
+        model._local = local
+        return model
+
+    def geographic(self) -> Any:
+        """The ``LocalScenario`` of a geographic document (``None`` for a local one)."""
+        return self._local
+
     def scenario_doc(self) -> dict[str, Any]:
-        """The core's scenario document (no service-only fields, no nulls)."""
-        return self.model_dump(exclude={"mode", "time_budget_ms", "samples_hz"}, exclude_none=True)
+        """The core's scenario document (no service-only or geographic fields, no nulls)."""
+        return self.model_dump(
+            exclude={"mode", "time_budget_ms", "samples_hz", "origin", "start_time", "altitude"},
+            exclude_none=True,
+        )
 
     def obstacle_count(self) -> int:
         return (
@@ -652,6 +729,11 @@ class MissionResponse(Open):
     )
     metrics: MissionMetrics | None
     samples: list[Sample] | None = None
+    geo: dict[str, Any] | None = Field(
+        default=None,
+        description="geographic documents only: origin, start_time, warnings, zone_sources and the "
+        "flown path as [lat, lon, alt, t] vertices within 0.5 m of the curves",
+    )
 
 
 class ErrorItem(BaseModel):

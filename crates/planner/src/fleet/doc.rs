@@ -510,6 +510,12 @@ pub struct FleetMissionAnswerDoc {
 pub fn fleet_mission(doc: Value) -> Result<(FleetMission, Vec<String>, Option<String>), PlanError> {
     let split = split(doc, &["start", "goal", "start_velocity", "backup"])?;
     let shared: Scenario = parse_value(split.rest)?;
+    if !shared.waypoints.is_empty() {
+        return Err(invalid(
+            "waypoints",
+            "fleet missions do not take waypoint routes yet",
+        ));
+    }
     let entries: Vec<MissionMemberDoc> = members(split.aircraft)?;
     unique_ids(entries.iter().map(|e| e.id.as_str()))?;
     let base = PlannerConfig {
@@ -556,6 +562,7 @@ fn validate_mission(m: &FleetMission, entries: &[MissionMemberDoc]) -> Result<()
             field: m.field.clone(),
             config: a.config,
             max_steps: m.max_steps,
+            waypoints: Vec::new(),
         };
         alone
             .validate()

@@ -458,6 +458,7 @@ fn alone(a: &FleetAircraft, field: &ObstacleField) -> Mission {
         field: field.clone(),
         config: a.config,
         max_steps: None,
+        waypoints: Vec::new(),
     }
 }
 

@@ -277,6 +277,7 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             .map(|p| p.plan_rest())
             .filter(|rest| !rest.is_empty()),
         deadline: w.deadline,
+        leg: None,
     };
     let planned = if m.holding {
         Err(PlanError::Infeasible {

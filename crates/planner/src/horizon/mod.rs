@@ -20,6 +20,7 @@ use crate::guidance::{Guidance, GuideCache, GuideMap};
 use crate::objectives::Objective;
 use crate::obstacles::ObstacleField;
 use crate::scp::{BackupSteer, ScpSettings, ScpStats, WindowProblem};
+use crate::waypoint::Waypoint;
 use crate::PlanError;
 use search::{BackupSpec, Search};
 use see::{see, Sight};
@@ -198,6 +199,21 @@ pub struct WindowRequest<'a> {
     /// When to stop trying starts and return the best feasible plan found
     /// (also bounding the guide's build); `None` is no time budget.
     pub deadline: Option<Instant>,
+    /// Where the window stands on a waypoint route; `None` when the goal
+    /// is the mission's own.
+    pub leg: Option<Leg>,
+}
+
+/// Where a window of a waypoint route stands toward its next waypoint
+/// (see `waypoint`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    /// A waypoint the planned segments must pass within its acceptance
+    /// radius on the way to the goal.
+    pub via: Option<Waypoint>,
+    /// The goal is a waypoint, not the mission's own goal: head for it,
+    /// never land on it (an arrival window has no backup beyond it).
+    pub goal_is_waypoint: bool,
 }
 
 /// Plans one window. Every returned plan has passed the exact check against
@@ -242,7 +258,10 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
     let base = base_problem(req, &sight);
     let backup = backup_spec(req, &sight);
     let mut search = Search::new(req.deadline, req.config.limits.loiter_radius(), backup);
-    arrive(req, &base, &mut search);
+    // A waypoint still out of reach is headed for, never landed on.
+    if !req.leg.is_some_and(|l| l.goal_is_waypoint) {
+        arrive(req, &base, &mut search);
+    }
     recede(req, &base, &mut search, &mut warnings);
     choose(req, &sight, search, warnings, began)
 }
@@ -297,6 +316,7 @@ fn base_problem<'s>(req: &WindowRequest, sight: &'s Sight) -> WindowProblem<'s> 
         tail: config.viability_tail,
         goal: req.goal,
         terminal: false,
+        via: req.leg.and_then(|l| l.via),
         short_last: false,
         obstacles: &sight.view.obstacles,
         keepouts: &sight.view.keepouts,

@@ -27,6 +27,12 @@ pub fn plan_full_knowledge(
 ) -> Result<MissionResult, PlanError> {
     let began = Instant::now();
     mission.validate()?;
+    if !mission.waypoints.is_empty() {
+        return Err(crate::error::invalid(
+            "waypoints",
+            "full knowledge does not take waypoint routes yet; plan them with the receding horizon",
+        ));
+    }
     let inflated = mission.inflated_field();
     let mut starts: Vec<Vec<QuadBezier>> = guide_path(mission, &inflated, deadline)
         .into_iter()
@@ -175,6 +181,7 @@ fn whole_problem<'a>(
         guide: None,
         loiter_radius: None,
         backup: None,
+        via: None,
         short_last,
         obstacles: &inflated.obstacles,
         keepouts: &inflated.keepouts,

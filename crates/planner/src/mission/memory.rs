@@ -19,31 +19,49 @@ pub(super) struct MapMemory<'m> {
     /// constraints on the path.
     excluded: Vec<Circle>,
     pub guide: Option<GuideMap>,
+    /// What `guide` leads to: the next waypoint, or the goal.
+    goal: Vec2,
+    /// The point after `goal` on a waypoint route, and the guide to it,
+    /// which windows passing the waypoint score their way on by.
+    ahead: Option<Vec2>,
+    pub ahead_guide: Option<GuideMap>,
     /// The mission's deadline, which also bounds rebuilding the guide.
     deadline: Option<Instant>,
 }
 
 impl<'m> MapMemory<'m> {
     pub fn new(mission: &'m Mission, deadline: Option<Instant>) -> Self {
+        let mut route = mission.route();
         MapMemory {
             mission,
             seen: vec![false; mission.field.len()],
             excluded: Vec::new(),
             guide: None,
+            goal: route.next().unwrap_or(mission.goal),
+            ahead: route.next(),
+            ahead_guide: None,
             deadline,
         }
     }
 
+    /// The aircraft passed its waypoint: the guide now leads to `goal`, and
+    /// `ahead` is the point after it, if any.
+    pub fn next_leg(&mut self, goal: Vec2, ahead: Option<Vec2>) {
+        self.guide = self.ahead_guide.take().filter(|g| g.goal() == goal);
+        self.goal = goal;
+        self.ahead = ahead;
+        self.rebuild();
+    }
+
     /// Distance to go: along the guide when there is one, else straight.
     pub fn distance_to_go(&self, x: Vec2) -> f64 {
-        distance_along(self.guide.as_ref(), self.mission.goal, x)
+        distance_along(self.guide.as_ref(), self.goal, x)
     }
 
     /// Gives up the corridor the guide leads into from `x` (see
     /// `corridor_blocker`), so the guide takes the next-best way round.
     pub fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool {
-        let Some(blocker) = corridor_blocker(self.guide.as_ref(), self.mission.goal, x, reach)
-        else {
+        let Some(blocker) = corridor_blocker(self.guide.as_ref(), self.goal, x, reach) else {
             return false;
         };
         self.excluded.push(blocker);
@@ -68,30 +86,9 @@ impl<'m> MapMemory<'m> {
             // Charted, not sensed: every zone is known from the start.
             .chain(zone_cover(&self.mission.field.zones, margin))
             .collect();
-        // The map only grows, so the guide is extended by what is new rather
-        // than built again. Out of time, the old guide stays: the mission
-        // loop stops at its next deadline check anyway.
-        let rebuilt = match &self.guide {
-            Some(guide) => {
-                let key = |c: &Circle| {
-                    [
-                        c.center.x.to_bits(),
-                        c.center.y.to_bits(),
-                        c.radius.to_bits(),
-                    ]
-                };
-                let known: std::collections::HashSet<[u64; 3]> =
-                    guide.circles().iter().map(key).collect();
-                let added = remembered
-                    .into_iter()
-                    .filter(|c| !known.contains(&key(c)))
-                    .collect();
-                guide.extended(added, self.deadline)
-            }
-            None => GuideMap::build(self.mission.goal, remembered, self.deadline),
-        };
-        if let Some(guide) = rebuilt {
-            self.guide = Some(guide);
+        self.guide = grown(self.guide.take(), self.goal, &remembered, self.deadline);
+        if let Some(ahead) = self.ahead {
+            self.ahead_guide = grown(self.ahead_guide.take(), ahead, &remembered, self.deadline);
         }
     }
 
@@ -133,6 +130,37 @@ impl Route for MapMemory<'_> {
 
     fn exclude_corridor(&mut self, x: Vec2, reach: f64) -> bool {
         MapMemory::exclude_corridor(self, x, reach)
+    }
+}
+
+/// The guide to `goal` around `remembered`: `guide` extended by what is new
+/// (the map only grows, so it is not built again), or built. Out of time,
+/// the old guide stays: the mission loop stops at its next deadline check.
+fn grown(
+    guide: Option<GuideMap>,
+    goal: Vec2,
+    remembered: &[Circle],
+    deadline: Option<Instant>,
+) -> Option<GuideMap> {
+    let Some(guide) = guide else {
+        return GuideMap::build(goal, remembered.to_vec(), deadline);
+    };
+    let key = |c: &Circle| {
+        [
+            c.center.x.to_bits(),
+            c.center.y.to_bits(),
+            c.radius.to_bits(),
+        ]
+    };
+    let known: std::collections::HashSet<[u64; 3]> = guide.circles().iter().map(key).collect();
+    let added: Vec<Circle> = remembered
+        .iter()
+        .filter(|c| !known.contains(&key(c)))
+        .copied()
+        .collect();
+    match guide.extended(added, deadline) {
+        Some(extended) => Some(extended),
+        None => Some(guide),
     }
 }
 

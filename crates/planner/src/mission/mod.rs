@@ -22,6 +22,7 @@ use crate::horizon::{PlannerConfig, Segment, StartKind};
 use crate::objectives::segment_energy;
 use crate::obstacles::ObstacleField;
 use crate::scp::ScpStats;
+use crate::waypoint::Waypoint;
 use crate::{Obstacle, PlanError};
 use run::{Ending, MissionRun};
 use serde::{Deserialize, Serialize};
@@ -46,6 +47,8 @@ pub struct Mission {
     /// Windows before the mission gives up; `None` picks a bound from the
     /// straight-line distance.
     pub max_steps: Option<usize>,
+    /// Via points passed in order before the goal (see `waypoint`).
+    pub waypoints: Vec<Waypoint>,
 }
 
 /// How a mission ended.
@@ -198,7 +201,28 @@ impl Mission {
                 return Err(invalid("goal", format!("lies inside {}", id.field())));
             }
         }
+        for (k, w) in self.waypoints.iter().enumerate() {
+            w.validate(k)?;
+            if let Some(id) =
+                self.field
+                    .static_cover(w.position, w.radius, self.config.safety_margin)
+            {
+                return Err(invalid(
+                    format!("waypoints[{k}]"),
+                    format!("its acceptance disc lies inside {}", id.field()),
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The points the mission passes in order after its start: each
+    /// waypoint, then the goal.
+    pub fn route(&self) -> impl Iterator<Item = Vec2> + '_ {
+        self.waypoints
+            .iter()
+            .map(|w| w.position)
+            .chain(std::iter::once(self.goal))
     }
 
     /// Windows the mission may take before it gives up: `max_steps`, or by
@@ -206,7 +230,16 @@ impl Mission {
     /// and 40 more.
     pub fn step_budget(&self) -> usize {
         self.max_steps.unwrap_or_else(|| {
-            let d = (self.goal - self.start).norm();
+            // Along the route: start, each waypoint, goal.
+            let mut from = self.start;
+            let d: f64 = self
+                .route()
+                .map(|p| {
+                    let leg = (p - from).norm();
+                    from = p;
+                    leg
+                })
+                .sum();
             (4.0 * d / self.config.limits.min_length).ceil() as usize + 40
         })
     }

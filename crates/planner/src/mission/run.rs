@@ -9,9 +9,10 @@ use super::stuck::{StuckDetector, StuckSettings};
 use super::{Mission, MissionResult, MissionStatus, WindowOutcome, WindowReport};
 use crate::backup::still_clear;
 use crate::horizon::{
-    plan_window_accounted, Segment, State, WindowFailure, WindowPlan, WindowRequest,
+    plan_window_accounted, Leg, Segment, State, WindowFailure, WindowPlan, WindowRequest,
 };
 use crate::scp::ScpStats;
+use crate::waypoint::Waypoint;
 use crate::PlanError;
 use std::time::Instant;
 
@@ -99,6 +100,8 @@ pub(super) struct MissionRun<'m> {
     previous: Option<Committed>,
     /// Windows to treat as failed (fault injection).
     fails: &'m dyn Fn(usize) -> bool,
+    /// Waypoints passed so far; the next one to pass is `waypoints[passed]`.
+    passed: usize,
 }
 
 impl<'m> MissionRun<'m> {
@@ -122,6 +125,7 @@ impl<'m> MissionRun<'m> {
             windows: Vec::new(),
             previous: None,
             fails,
+            passed: 0,
         }
     }
 
@@ -149,7 +153,7 @@ impl<'m> MissionRun<'m> {
             Next::End(ending) => return Ok(Some(ending)),
         };
         self.fly(segment);
-        if arrived {
+        if arrived && self.route_done() {
             return Ok(Some(Ending {
                 status: MissionStatus::ReachedGoal,
                 reason: None,
@@ -175,7 +179,7 @@ impl<'m> MissionRun<'m> {
     /// without the warm start.
     fn attempt(&self) -> Attempt {
         let mission = self.mission;
-        let req = WindowRequest {
+        let mut req = WindowRequest {
             state: self.state,
             goal: mission.goal,
             field: &mission.field,
@@ -188,11 +192,43 @@ impl<'m> MissionRun<'m> {
                 .map(|p| p.plan_rest())
                 .filter(|rest| !rest.is_empty()),
             deadline: self.deadline,
+            leg: None,
         };
-        let mut planned = plan_window_accounted(&req);
-        let mut fallback = None;
         // The work of a failed attempt still counts in the window's stats.
         let mut spent = Effort::default();
+        if let Some(w) = self.next_waypoint() {
+            req.goal = w.position;
+            req.leg = Some(Leg {
+                via: None,
+                goal_is_waypoint: true,
+            });
+            if self.within_reach(w) {
+                // Pass it on the way to the point after it; if no plan
+                // does, head for it as before and try again next window.
+                let after = self.mission.route().nth(self.passed + 1);
+                let passing = WindowRequest {
+                    goal: after.unwrap_or(mission.goal),
+                    guide: self.memory.ahead_guide.as_ref(),
+                    leg: Some(Leg {
+                        via: Some(w),
+                        goal_is_waypoint: self.passed + 1 < mission.waypoints.len(),
+                    }),
+                    ..req
+                };
+                match plan_window_accounted(&passing) {
+                    Ok(plan) => {
+                        return Attempt {
+                            planned: Ok(plan),
+                            fallback: None,
+                            spent,
+                        }
+                    }
+                    Err(failure) => spent.add(&failure),
+                }
+            }
+        }
+        let mut planned = plan_window_accounted(&req);
+        let mut fallback = None;
         if let Err(failure) = &planned {
             spent.add(failure);
             fallback = self.fly_on();
@@ -212,6 +248,26 @@ impl<'m> MissionRun<'m> {
             fallback,
             spent,
         }
+    }
+
+    /// The next waypoint to pass, if any is left.
+    fn next_waypoint(&self) -> Option<Waypoint> {
+        self.mission.waypoints.get(self.passed).copied()
+    }
+
+    /// The waypoint is near enough for the window's planned segments to
+    /// pass it: within three quarters of their longest reach, along the
+    /// guide.
+    fn within_reach(&self, w: Waypoint) -> bool {
+        let config = &self.mission.config;
+        let reach = 0.75 * config.segments_per_window as f64 * config.limits.max_length;
+        self.memory.distance_to_go(self.state.position) - w.radius <= reach
+    }
+
+    /// Every waypoint has been passed: arriving at the goal ends the
+    /// mission.
+    fn route_done(&self) -> bool {
+        self.passed == self.mission.waypoints.len()
     }
 
     /// A window told to fail: no plan, only the commitment to fly on.
@@ -336,6 +392,17 @@ impl<'m> MissionRun<'m> {
 
     /// Flies `segment`: the aircraft is at its end, at its end velocity.
     fn fly(&mut self, segment: Segment) {
+        while let Some(w) = self.next_waypoint() {
+            if !w.passed_by(&segment.curve) {
+                break;
+            }
+            self.passed += 1;
+            let mut ahead = self.mission.route().skip(self.passed);
+            let goal = ahead.next().unwrap_or(self.mission.goal);
+            self.memory.next_leg(goal, ahead.next());
+            self.stuck
+                .new_leg(self.memory.distance_to_go(segment.curve.p[2]));
+        }
         self.flown.push(segment);
         self.state = State {
             position: segment.curve.p[2],

@@ -100,6 +100,13 @@ impl StuckDetector {
         self.best_distance = self.best_distance.max(distance);
     }
 
+    /// A waypoint was passed and the distance to the next point is
+    /// `distance`: progress is judged afresh on the new leg.
+    pub fn new_leg(&mut self, distance: f64) {
+        self.best_distance = distance;
+        self.since_progress = 0;
+    }
+
     /// After a segment flown to `position`: re-routes when progress has
     /// stalled, and gives the reason to stop when it has stalled for good.
     pub fn after_segment(&mut self, memory: &mut impl Route, position: Vec2) -> Option<String> {

@@ -49,6 +49,7 @@ constraint_kinds![
     keepouts::Keepouts,
     zones::Zones,
     holding::Holding,
+    via::Via,
 ];
 
 /// Tuning of the SCP loop. The margins keep a linearised optimum inside the
@@ -197,6 +198,9 @@ pub struct WindowProblem<'a> {
     /// sensed disk, so that the holding circle steered for is the backup's
     /// own and stays inside what was seen. It replaces `loiter_radius`.
     pub backup: Option<BackupSteer>,
+    /// A waypoint the planned segments must pass within its acceptance
+    /// radius (`via`); `None` for none.
+    pub via: Option<crate::waypoint::Waypoint>,
 }
 
 /// Counters that the window and mission reports aggregate.
@@ -289,6 +293,7 @@ impl<'a> WindowProblem<'a> {
             settings: config.scp,
             loiter_radius: None,
             backup: None,
+            via: None,
         }
     }
 }
@@ -421,6 +426,16 @@ impl<'a> WindowProblem<'a> {
             &mut verdict,
         );
         check_zones(curves, self.zones, &tol, &mut verdict);
+        if let Some((_, _, distance)) = via::closest_on_chain(self, curves) {
+            let w = self.via.expect("a closest approach only with a waypoint");
+            if distance > w.radius {
+                verdict
+                    .violations
+                    .push(crate::check::Violation::MissedWaypoint {
+                        distance: distance - w.radius,
+                    });
+            }
+        }
         verdict
     }
 }
