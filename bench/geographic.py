@@ -6,7 +6,9 @@ Each mission lies near a random origin (latitude within ±60°, any longitude, u
 non-convex star zone with a hole across the way, a concave zone given as a MultiPolygon, and a
 circle, all as GeoJSON and {lat, lon}. Each GeoJSON polygon is projected by pyproj (a topocentric
 east-north-up pipeline, not pymap3d, which the product uses), and shapely tests every densely
-sampled point of the flown path and its backup against it. The tests use seeds 1 to 11.
+sampled point of the flown path and its backup against it. A mission counts as arrived when it
+reached its goal and its path came within each waypoint's radius, in order. The tests use seeds 1
+to 21.
 """
 
 from __future__ import annotations
@@ -66,7 +68,8 @@ def samples(segments: list[dict[str, Any]], per: int = 300) -> MultiPoint:
 
 def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
     """A mission near a random origin: a non-convex star zone with a hole across the diagonal, a
-    second concave zone as a MultiPolygon and a circle, all in GeoJSON and {lat, lon}."""
+    second concave zone as a MultiPolygon, a circle, and a route of two waypoints that zigzags
+    round the star, all in GeoJSON and {lat, lon}."""
     rng = random.Random(seed)
     origin = (rng.uniform(-60, 60), rng.uniform(-179, 179), rng.uniform(0, 2000))
     frame = GeoFrame(*origin)
@@ -77,10 +80,16 @@ def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
     b = star(rng.uniform(20, 30), rng.uniform(65, 80), [rng.uniform(4, 9) for _ in range(7)], 0.0)
     lat, lon, _ = frame.to_geo(0.0, 0.0)
     goal_lat, goal_lon, _ = frame.to_geo(100.0, 100.0)
+    via = [(rng.uniform(60, 75), rng.uniform(5, 15)), (rng.uniform(5, 18), rng.uniform(38, 50))]
+    waypoints = []
+    for x, y in via:
+        w_lat, w_lon, _ = frame.to_geo(x, y)
+        waypoints.append({"position": {"lat": w_lat, "lon": w_lon}, "radius": rng.choice([3.0, 5.0, 8.0])})
     doc = {
         "origin": list(origin),
         "start": {"lat": lat, "lon": lon},
         "goal": {"lat": goal_lat, "lon": goal_lon},
+        "waypoints": waypoints,
         "static_obstacles": [
             {"center": dict(zip(("lat", "lon"), frame.to_geo(80.0, 30.0)[:2], strict=True)), "radius": 6.0}
         ],
@@ -110,6 +119,21 @@ def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
     return doc, checked
 
 
+def passes_route(doc: dict[str, Any], segments: list[dict[str, Any]]) -> bool:
+    """The flown path comes within each waypoint's radius in order (positions projected by pyproj,
+    the path sampled densely)."""
+    t = enu(tuple(doc["origin"]))
+    points = [(p.x, p.y) for p in samples(segments, 1000).geoms]
+    k = 0
+    for w in doc.get("waypoints", []):
+        e, n, _ = t.transform(w["position"]["lat"], w["position"]["lon"], doc["origin"][2])
+        while k < len(points) and math.dist(points[k], (e, n)) > w["radius"]:
+            k += 1
+        if k == len(points):
+            return False
+    return True
+
+
 def main(argv: list[str] | None = None) -> int:
     import uavplan
     from uavplan.airspace.document import localise
@@ -122,14 +146,17 @@ def main(argv: list[str] | None = None) -> int:
     for seed in range(args.first_seed, args.first_seed + args.count):
         doc, polygons = geo_mission(seed)
         result = uavplan.plan_mission(localise(doc).scenario).to_dict()
-        arrived += result["status"] == "reached_goal"
+        arrived += result["status"] == "reached_goal" and passes_route(doc, result["segments"])
         path = samples(result["segments"] + result["backup"])
         bad = sum(bool(path.intersects(p.buffer(-1e-6))) for p in polygons)
         entered += bad
         if result["status"] != "reached_goal" or bad:
             print(f"seed {seed}: {result['status']} ({result['reason']}), {bad} zones entered")
     last = args.first_seed + args.count - 1
-    print(f"seeds {args.first_seed}..{last}: {arrived}/{args.count} arrived; {entered} zone incursions")
+    print(
+        f"seeds {args.first_seed}..{last}: {arrived}/{args.count} arrived through their route; "
+        f"{entered} zone incursions"
+    )
     return 0 if arrived == args.count and entered == 0 else 1
 
 

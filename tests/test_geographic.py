@@ -23,7 +23,7 @@ from uavplan.airspace import GeoInputError
 from uavplan.airspace.document import localise
 from uavplan.airspace.zones import convex_pieces
 
-from bench.geographic import enu, geo_mission, samples, star
+from bench.geographic import enu, geo_mission, passes_route, samples, star
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
@@ -35,6 +35,7 @@ def test_a_geographic_mission_never_enters_its_non_convex_zones_by_an_independen
     assert len(local.scenario["no_fly_zones"]) > 2, "the star and its hole must be split"
     result = local.answer(uavplan.plan_mission(local.scenario).to_dict())
     assert result["status"] == "reached_goal", result["reason"]
+    assert passes_route(doc, result["segments"]), "a waypoint was missed"
     path = samples(result["segments"] + result["backup"])
     for k, polygon in enumerate(polygons):
         assert not path.intersects(polygon.buffer(-1e-6)), f"the path enters zone {k}"

@@ -19,7 +19,8 @@ BOUNDS = {b["field"]: b for b in CORE["bounds"]}
 #: Fields the caller always sends (the core's document holds placeholders).
 REQUIRED = {"state", "goal"}
 #: Service-only fields: the HTTP edge's own options, not planner settings.
-SERVICE_ONLY = {"samples_hz", "mode"}
+#: The geographic fields are made local before the core sees the document (uavplan.airspace.document).
+SERVICE_ONLY = {"samples_hz", "mode", "origin", "start_time", "altitude"}
 #: Where the service is stricter than the core, and why. Every other bound must equal the core's.
 SERVICE_TIGHTER_MIN = {
     # Mission times up to COORD_BOUND must still tell a segment's start from its end.

@@ -140,7 +140,6 @@ pub struct Scenario {
     /// Convex polygons that never move (see `NoFlyZoneDoc`).
     pub no_fly_zones: Vec<NoFlyZoneDoc>,
     /// Via points passed in order before the goal (see `WaypointDoc`).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub waypoints: Vec<WaypointDoc>,
     /// Segment duration, length (hence speed) and turn-radius limits.
     pub limits: Limits,
