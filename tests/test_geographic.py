@@ -288,3 +288,42 @@ def test_the_service_flies_a_waypoint_route_and_refuses_a_bad_waypoint() -> None
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints.0.radius"
     r = client.post("/missions", json={"mode": "full_knowledge", "waypoints": [{"position": [50, 50]}]})
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints", r.text
+
+
+def test_the_service_answers_a_geographic_mission_as_each_airspace_file(tmp_path: Path) -> None:
+    import typing
+
+    from fastapi.testclient import TestClient
+    from geojson_pydantic import FeatureCollection
+    from implicitdict import ImplicitDict
+    from pymavlink import mavwp
+    from uas_standards.astm.f3548.v21.api import Volume4D
+    from uavplan.airspace.exports import FORMATS
+    from uavplan.service import schemas
+    from uavplan.service.app import create_app
+    from uavplan.service.settings import Settings
+
+    assert typing.get_args(schemas.ExportFormat) == FORMATS
+    client = TestClient(create_app(Settings()))
+    doc, _ = geo_mission(31)
+    doc["start_time"] = "2026-12-23T12:00:00Z"
+    files = {}
+    for fmt in FORMATS:
+        r = client.post("/missions", json={**doc, "format": fmt})
+        assert r.status_code == 200, r.text
+        assert r.headers["content-type"].startswith(schemas.EXPORT_MEDIA_TYPES[fmt])
+        files[fmt] = r.text
+    FeatureCollection.model_validate_json(files["geojson"])
+    plan = json.loads(files["qgc-plan"])
+    assert plan["fileType"] == "Plan" and plan["mission"]["items"][0]["command"] == 16
+    wpl = tmp_path / "route.waypoints"
+    wpl.write_text(files["wpl"])
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(wpl)) == len(files["wpl"].splitlines()) - 1
+    volumes = [ImplicitDict.parse(v, Volume4D) for v in json.loads(files["f3548"])]
+    assert volumes and all(v.time_start.value.startswith("2026-12-23T12:") for v in volumes)
+    r = client.post("/missions", json={"start": [0, 0], "goal": [100, 100], "format": "geojson"})
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "format"
+    no_time = {k: v for k, v in doc.items() if k != "start_time"}
+    r = client.post("/missions", json={**no_time, "format": "f3548"})
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "start_time"

@@ -61,7 +61,7 @@ import anyio.to_thread
 from fastapi import Body, Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.responses import JSONResponse, PlainTextResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -452,7 +452,37 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for r in rows.tolist()
         ]
 
-    def timed(request: Request, response: JSONResponse) -> JSONResponse:
+    def check_format(req: schemas.MissionRequest) -> None:
+        """A file answer needs the Earth: an origin, and for F3548 a start time (else a 422)."""
+        local = req.geographic()
+        if req.format is None:
+            return
+        if local is None:
+            raise ApiError(422, "format", f"{req.format} needs a geographic document: name an origin")
+        if req.format == "f3548" and local.start_time is None:
+            raise ApiError(422, "start_time", "f3548 volumes need absolute times: name a start_time")
+
+    def exported(result: uavplan.MissionResult, req: schemas.MissionRequest, doc: dict[str, Any]) -> Response:
+        """The planned mission as the requested airspace file, in WGS84 from the document's origin."""
+        local = req.geographic()
+        assert req.format is not None and local is not None
+        try:
+            text = uavplan.export(
+                result,
+                req.format,
+                origin=local.frame,
+                start_time=local.start_time,
+                static_obstacles=doc.get("static_obstacles", []),
+                no_fly_zones=doc.get("no_fly_zones", []),
+                altitude=50.0 if local.altitude is None else local.altitude,
+            )
+        except uavplan.GeoInputError as e:
+            raise ApiError(422, e.field, e.reason) from None
+        return Response(text, media_type=schemas.EXPORT_MEDIA_TYPES[req.format])
+
+    R = TypeVar("R", bound=Response)
+
+    def timed(request: Request, response: R) -> R:
         response.headers["Server-Timing"] = request.state.server_timing
         return response
 
@@ -522,14 +552,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def missions(
         request: Request,
         req: Annotated[schemas.MissionRequest, Body(openapi_examples=schemas.mission_examples())],
-    ) -> JSONResponse:
+    ) -> Response:
         over_cap(req.obstacle_count())
         doc = {**req.scenario_doc(), **capped_steps(req)}
         fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
         budget = settings.mission_budget(req.time_budget_ms)
+        check_format(req)
 
-        def job(ms: float) -> JSONResponse:
-            return answer(fn(doc, time_budget_ms=ms, planner=planner), req.samples_hz, req.geographic())
+        def job(ms: float) -> Response:
+            result = fn(doc, time_budget_ms=ms, planner=planner)
+            if req.format is not None:
+                return exported(result, req, doc)
+            return answer(result, req.samples_hz, req.geographic())
 
         try:
             return timed(request, await solve("mission", request, budget, job))

@@ -430,7 +430,7 @@ class Scenario(Strict):
     def scenario_doc(self) -> dict[str, Any]:
         """The core's scenario document (no service-only or geographic fields, no nulls)."""
         return self.model_dump(
-            exclude={"mode", "time_budget_ms", "samples_hz", "origin", "start_time", "altitude"},
+            exclude={"mode", "time_budget_ms", "samples_hz", "format", "origin", "start_time", "altitude"},
             exclude_none=True,
         )
 
@@ -443,10 +443,26 @@ class Scenario(Strict):
         )
 
 
+#: The airspace formats a mission can be answered in (``uavplan.airspace.exports.FORMATS``).
+ExportFormat = Literal["geojson", "qgc-plan", "wpl", "f3548"]
+#: The media type of each.
+EXPORT_MEDIA_TYPES: dict[str, str] = {
+    "geojson": "application/geo+json",
+    "qgc-plan": "application/json",
+    "wpl": "text/plain",
+    "f3548": "application/json",
+}
+
+
 class MissionRequest(Scenario):
     """A scenario document plus how to plan it (``POST /missions``)."""
 
     mode: Literal["receding_horizon", "full_knowledge"] = "receding_horizon"
+    format: ExportFormat | None = Field(
+        default=None,
+        description="answer with the planned mission as this airspace file rather than JSON: geographic "
+        "documents only (an origin), f3548 also needs start_time; see docs/guide.md#airspace-exports",
+    )
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_MISSION_TIME_BUDGET_MS"
     )
