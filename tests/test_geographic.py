@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import MultiPoint, Polygon
 from uavplan import cli
-from uavplan.airspace import GeoInputError
+from uavplan.airspace import GeoFrame, GeoInputError
 from uavplan.airspace.document import localise
 from uavplan.airspace.zones import convex_pieces
 
@@ -166,6 +166,12 @@ def test_bad_geojson_zones_are_refused_naming_the_feature(zones: Any, field: str
         ({"start_time": "2026-12-23T12:00:00Z"}, "start_time"),
         ({"origin": [47.0, 8.0], "start_time": "noon"}, "start_time"),
         ({"origin": [47.0, 8.0], "altitude": "high"}, "altitude"),
+        ({"waypoints": [{"position": {"lat": 47.0, "lon": 8.0}}]}, "waypoints[0].position"),
+        (
+            {"static_obstacles": [{"center": {"lat": 47.0, "lon": 8.0}, "radius": 3.0}]},
+            "static_obstacles[0].center",
+        ),
+        ({"origin": [47.0, 8.0], "waypoints": [{"lat": 47.0, "lon": 195.0}]}, "waypoints[0].position.lon"),
     ],
 )
 def test_bad_geographic_fields_are_refused_naming_them(doc: dict[str, Any], field: str) -> None:
@@ -327,3 +333,24 @@ def test_the_service_answers_a_geographic_mission_as_each_airspace_file(tmp_path
     no_time = {k: v for k, v in doc.items() if k != "start_time"}
     r = client.post("/missions", json={**no_time, "format": "f3548"})
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "start_time"
+
+
+def test_waypoints_may_be_written_bare_or_flat_and_mean_the_same_route() -> None:
+    frame = GeoFrame(47.0, 8.0, 400.0)
+    (lat1, lon1, _), (lat2, lon2, _) = frame.to_geo(80.0, 10.0), frame.to_geo(20.0, 90.0)
+    forms = [
+        {"waypoints": [[80.0, 10.0], {"position": [20.0, 90.0], "radius": 7.0}]},
+        {
+            "origin": [47.0, 8.0, 400.0],
+            "waypoints": [{"lat": lat1, "lon": lon1}, {"lat": lat2, "lon": lon2, "radius": 7.0}],
+        },
+    ]
+    ends = []
+    for doc in forms:
+        d = uavplan.plan_mission(doc).to_dict()
+        assert d["status"] == "reached_goal"
+        points = [(p.x, p.y) for p in samples(d["segments"], 500).geoms]
+        first = next(k for k, p in enumerate(points) if math.dist(p, (80.0, 10.0)) <= 5.0 + 1e-6)
+        assert any(math.dist(p, (20.0, 90.0)) <= 7.0 + 1e-6 for p in points[first:])
+        ends.append(d["metrics"]["length"])
+    assert ends[0] == pytest.approx(ends[1], rel=1e-3)

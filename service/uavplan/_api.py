@@ -212,6 +212,8 @@ def plan_window(
 def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
     if not isinstance(scenario, Mapping):
         raise InvalidInputError("scenario", "must be a mapping in the scenario-document format")
+    if "waypoints" in scenario:
+        scenario = {**scenario, "waypoints": waypoint_docs(scenario["waypoints"])}
     if not _looks_geographic(scenario):
         return scenario
     # A geographic document (an origin, {lat, lon} positions, GeoJSON zones) is made local first;
@@ -227,12 +229,41 @@ def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
 
 def _looks_geographic(doc: Mapping[str, Any]) -> bool:
     """Cheaply, without importing the airspace libraries: the document uses a geographic form."""
+    waypoints = doc.get("waypoints")
     return (
         any(k in doc for k in ("origin", "start_time", "altitude"))
         or isinstance(doc.get("no_fly_zones"), Mapping)
         or isinstance(doc.get("start"), Mapping)
         or isinstance(doc.get("goal"), Mapping)
+        or (
+            isinstance(waypoints, list)
+            and any(isinstance(w, Mapping) and isinstance(w.get("position"), Mapping) for w in waypoints)
+        )
+        or any(
+            isinstance(o, Mapping) and isinstance(o.get("center"), Mapping)
+            for kind in ("static_obstacles", "dynamic_obstacles")
+            if isinstance(doc.get(kind), list)
+            for o in doc[kind]
+        )
     )
+
+
+def waypoint_docs(value: Any) -> Any:
+    """Waypoints in the forms a user may write them, as the document's {``position``, ``radius``?}:
+    a bare [x, y], or a flat {``lat``, ``lon``, ``alt``?, ``radius``?}. Anything else is passed on
+    unchanged, for validation to refuse by name."""
+    if not isinstance(value, list):
+        return value
+    out: list[Any] = []
+    for w in value:
+        if isinstance(w, list | tuple):
+            out.append({"position": list(w)})
+        elif isinstance(w, Mapping) and "position" not in w and "lat" in w and "lon" in w:
+            position = {k: w[k] for k in ("lat", "lon", "alt") if k in w}
+            out.append({"position": position, **{k: v for k, v in w.items() if k not in position}})
+        else:
+            out.append(w)
+    return out
 
 
 def plan_mission(

@@ -112,11 +112,13 @@ def localise(doc: Mapping[str, Any]) -> LocalScenario:
                 for i, o in enumerate(out[kind])
             ]
     if isinstance(out.get("waypoints"), list):
+        from uavplan._api import waypoint_docs
+
         out["waypoints"] = [
             {**w, "position": position(w["position"], f"waypoints[{i}].position")}
             if isinstance(w, Mapping) and "position" in w
             else w
-            for i, w in enumerate(out["waypoints"])
+            for i, w in enumerate(waypoint_docs(out["waypoints"]))
         ]
     if is_geojson(out.get("no_fly_zones")):
         out["no_fly_zones"] = _local_zones(parse(out["no_fly_zones"]), local)
@@ -130,8 +132,19 @@ def _refuse_geo_without_origin(doc: Mapping[str, Any]) -> None:
             raise GeoInputError(name, "needs an origin [lat, lon, alt] to place the mission on the Earth")
     if is_geojson(doc.get("no_fly_zones")):
         raise GeoInputError("no_fly_zones", "GeoJSON zones need an origin [lat, lon, alt]")
-    for name in ("start", "goal"):
-        if isinstance(doc.get(name), Mapping):
+    places = [(name, doc.get(name)) for name in ("start", "goal")]
+    for kind, key in (
+        ("waypoints", "position"),
+        ("static_obstacles", "center"),
+        ("dynamic_obstacles", "center"),
+    ):
+        items = doc.get(kind)
+        if isinstance(items, list):
+            places += [
+                (f"{kind}[{i}].{key}", o.get(key)) for i, o in enumerate(items) if isinstance(o, Mapping)
+            ]
+    for name, value in places:
+        if isinstance(value, Mapping):
             raise GeoInputError(name, "a {lat, lon} position needs an origin [lat, lon, alt]")
 
 

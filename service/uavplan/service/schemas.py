@@ -378,7 +378,8 @@ class Scenario(Strict):
     waypoints: list[Waypoint] = Field(
         default_factory=list,
         max_length=MAX_WAYPOINTS,
-        description="via points passed in order before the goal (receding horizon only)",
+        description="via points passed in order before the goal (receding horizon only); [x, y] and, "
+        "in a geographic document, {lat, lon, radius?} are accepted too",
     )
     limits: Limits = Field(default_factory=Limits)
     segments_per_window: Count = Field(default=DEFAULTS["segments_per_window"], ge=1, le=MAX_SEGMENTS)
@@ -406,8 +407,10 @@ class Scenario(Strict):
     def _geographic(cls, data: Any, handler: ModelWrapValidatorHandler[Self]) -> Self:
         """A geographic document is made local before its fields are validated; what the answer
         needs to speak both frames is kept (``geographic``)."""
-        from uavplan._api import _looks_geographic
+        from uavplan._api import _looks_geographic, waypoint_docs
 
+        if isinstance(data, dict) and "waypoints" in data:
+            data = {**data, "waypoints": waypoint_docs(data["waypoints"])}
         if not isinstance(data, dict) or not _looks_geographic(data):
             return handler(data)
         from uavplan.airspace import GeoInputError
