@@ -290,6 +290,8 @@ def test_the_service_flies_a_waypoint_route_and_refuses_a_bad_waypoint() -> None
     points = list(samples(body["segments"], 500).geoms)
     first = next(k for k, p in enumerate(points) if math.dist((p.x, p.y), route[0]) <= 5.0)
     assert any(math.dist((p.x, p.y), route[1]) <= 5.0 for p in points[first:])
+    assert [p["index"] for p in body["waypoints_passed"]] == [0, 1]
+    assert all(p["distance"] <= 5.0 for p in body["waypoints_passed"])
     r = client.post("/missions", json={"waypoints": [{"position": [50, 50], "radius": 0}]})
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints.0.radius"
     r = client.post("/missions", json={"mode": "full_knowledge", "waypoints": [{"position": [50, 50]}]})

@@ -672,6 +672,9 @@ pub struct MissionResponseDoc {
     pub metrics: MetricsDoc,
     /// Wall-clock time of planning the whole mission, ms.
     pub wall_time_ms: f64,
+    /// Each waypoint passed, in order: its `index`, the mission `time` of
+    /// the closest approach, and that `distance`, m.
+    pub waypoints_passed: Vec<crate::waypoint::WaypointPass>,
 }
 
 impl MissionResponseDoc {
@@ -706,6 +709,7 @@ impl MissionResponseDoc {
                 .collect(),
             metrics: MetricsDoc::from_metrics(&r.metrics),
             wall_time_ms: r.wall_time_ms,
+            waypoints_passed: r.waypoints_passed.clone(),
         }
     }
 }

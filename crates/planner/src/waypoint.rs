@@ -13,6 +13,7 @@
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point, PlanError};
+use serde::{Deserialize, Serialize};
 
 /// The acceptance radius of a waypoint that names none, m.
 pub const DEFAULT_ACCEPTANCE_RADIUS: f64 = 5.0;
@@ -43,6 +44,17 @@ impl Waypoint {
     pub fn passed_by(&self, curve: &QuadBezier) -> bool {
         closest_approach(curve, self.position).0 <= self.radius
     }
+}
+
+/// Where a mission passed one of its waypoints.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WaypointPass {
+    /// Its index in `waypoints`.
+    pub index: usize,
+    /// Mission time of the closest approach on the segment that passed it, s.
+    pub time: f64,
+    /// How close the flown path came, m (at most its radius).
+    pub distance: f64,
 }
 
 /// The least distance from `curve` to `p`, and the parameter where it is

@@ -69,6 +69,24 @@ fn a_zigzag_route_is_flown_through_every_waypoint_in_order() {
         hits.iter().all(Option::is_some),
         "waypoints passed in order: {hits:?}"
     );
+    // The result reports each pass, in order, within its radius, at a time
+    // when the path is that close.
+    let reported = &result.waypoints_passed;
+    assert_eq!(
+        reported.iter().map(|p| p.index).collect::<Vec<_>>(),
+        vec![0, 1, 2]
+    );
+    for (p, (w, r)) in reported.iter().zip(&wanted) {
+        assert!(p.distance <= *r, "{p:?}");
+        let seg = result
+            .segments
+            .iter()
+            .find(|s| s.start_time <= p.time && p.time <= s.end_time())
+            .expect("a segment flown then");
+        let u = (p.time - seg.start_time) / (seg.end_time() - seg.start_time);
+        assert!(((seg.curve.point(u) - w).norm() - p.distance).abs() < 1e-6);
+    }
+    assert!(reported.windows(2).all(|w| w[0].time < w[1].time));
     // The route is much longer than the straight line: it was not cut.
     assert!(result.metrics.length > 230.0, "{}", result.metrics.length);
     let verdict = check_chain(

@@ -748,6 +748,11 @@ class MissionResponse(Open):
     )
     metrics: MissionMetrics | None
     samples: list[Sample] | None = None
+    waypoints_passed: list[dict[str, Any]] = Field(
+        default_factory=list,
+        description="each waypoint passed, in order: its index, the mission time of the closest "
+        "approach and that distance, m",
+    )
     geo: dict[str, Any] | None = Field(
         default=None,
         description="geographic documents only: origin, start_time, warnings, zone_sources and the "

@@ -224,6 +224,7 @@ fn whole_mission(
         reason: None,
         backup: Vec::new(),
         reroutes: 0,
+        waypoints_passed: Vec::new(),
         metrics: mission.metrics(&segments),
         windows: vec![WindowReport {
             index: 0,

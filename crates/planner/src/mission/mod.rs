@@ -164,6 +164,9 @@ pub struct MissionResult {
     pub metrics: MissionMetrics,
     /// Wall-clock time of planning the whole mission, ms.
     pub wall_time_ms: f64,
+    /// Each waypoint passed, in order; all of them when the mission
+    /// reached its goal.
+    pub waypoints_passed: Vec<crate::waypoint::WaypointPass>,
 }
 
 impl MissionResult {

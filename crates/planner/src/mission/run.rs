@@ -12,7 +12,7 @@ use crate::horizon::{
     plan_window_accounted, Leg, Segment, State, WindowFailure, WindowPlan, WindowRequest,
 };
 use crate::scp::ScpStats;
-use crate::waypoint::Waypoint;
+use crate::waypoint::{closest_approach, Waypoint, WaypointPass};
 use crate::PlanError;
 use std::time::Instant;
 
@@ -102,6 +102,8 @@ pub(super) struct MissionRun<'m> {
     fails: &'m dyn Fn(usize) -> bool,
     /// Waypoints passed so far; the next one to pass is `waypoints[passed]`.
     passed: usize,
+    /// Where each was passed.
+    passes: Vec<WaypointPass>,
 }
 
 impl<'m> MissionRun<'m> {
@@ -126,6 +128,7 @@ impl<'m> MissionRun<'m> {
             previous: None,
             fails,
             passed: 0,
+            passes: Vec::new(),
         }
     }
 
@@ -393,9 +396,15 @@ impl<'m> MissionRun<'m> {
     /// Flies `segment`: the aircraft is at its end, at its end velocity.
     fn fly(&mut self, segment: Segment) {
         while let Some(w) = self.next_waypoint() {
-            if !w.passed_by(&segment.curve) {
+            let (distance, u) = closest_approach(&segment.curve, w.position);
+            if distance > w.radius {
                 break;
             }
+            self.passes.push(WaypointPass {
+                index: self.passed,
+                time: segment.start_time + u * (segment.end_time() - segment.start_time),
+                distance,
+            });
             self.passed += 1;
             let mut ahead = self.mission.route().skip(self.passed);
             let goal = ahead.next().unwrap_or(self.mission.goal);
@@ -428,6 +437,7 @@ impl<'m> MissionRun<'m> {
             windows: self.windows,
             metrics,
             wall_time_ms: began.elapsed().as_secs_f64() * 1e3,
+            waypoints_passed: self.passes,
         }
     }
 }
