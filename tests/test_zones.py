@@ -5,7 +5,6 @@ are tested as points: chords between them cut inside a curve that bends round a 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 import pytest
@@ -13,18 +12,11 @@ import uavplan
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from shapely.geometry import MultiPoint, Polygon
+from shapely.geometry import Polygon
 from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
-
-def samples(segments: list[dict[str, Any]], per: int = 400) -> MultiPoint:
-    pts = []
-    for seg in segments:
-        p = np.array(seg["control_points"], dtype=float)
-        for s in np.linspace(0.0, 1.0, per):
-            pts.append((1 - s) ** 2 * p[0] + 2 * s * (1 - s) * p[1] + s**2 * p[2])
-    return MultiPoint(pts)
+from bench.geographic import samples
 
 
 def regular(cx: float, cy: float, r: float, sides: int, phase: float) -> list[list[float]]:

@@ -47,6 +47,21 @@ fn least_clearance(curves: &[QuadBezier], zones: &[Vec<Vec2>]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The default scenario's mission with `zones` as its no-fly zones.
+fn default_mission_among(zones: &[Vec<Vec2>]) -> planner::mission::Mission {
+    let mut mission = Scenario::default().mission();
+    for (i, v) in zones.iter().enumerate() {
+        let id = ObstacleId {
+            kind: ObstacleKind::NoFlyZone,
+            index: i,
+        };
+        mission
+            .field
+            .push_zone(NoFlyZone::new(v.clone(), id).expect("convex"), id);
+    }
+    mission
+}
+
 #[test]
 fn missions_fly_round_convex_zones_across_their_path_and_never_enter() {
     let layouts: Vec<Vec<Vec<Vec2>>> = vec![
@@ -65,16 +80,7 @@ fn missions_fly_round_convex_zones_across_their_path_and_never_enter() {
         ]],
     ];
     for (k, zones) in layouts.iter().enumerate() {
-        let mut mission = Scenario::default().mission();
-        for (i, v) in zones.iter().enumerate() {
-            let id = ObstacleId {
-                kind: ObstacleKind::NoFlyZone,
-                index: i,
-            };
-            mission
-                .field
-                .push_zone(NoFlyZone::new(v.clone(), id).expect("convex"), id);
-        }
+        let mission = default_mission_among(zones);
         let result = plan_mission(&mission, None).expect("valid mission");
         assert_eq!(
             result.status,
@@ -160,16 +166,7 @@ fn the_guide_routes_round_a_cup_of_zones_open_toward_the_start() {
         across_the_diagonal([-20.0, 10.0], [19.0, 25.0]),
         across_the_diagonal([-20.0, 10.0], [-25.0, -19.0]),
     ];
-    let mut mission = Scenario::default().mission();
-    for (i, v) in cup.iter().enumerate() {
-        let id = ObstacleId {
-            kind: ObstacleKind::NoFlyZone,
-            index: i,
-        };
-        mission
-            .field
-            .push_zone(NoFlyZone::new(v.clone(), id).expect("convex"), id);
-    }
+    let mission = default_mission_among(&cup);
     let margin = mission.config.safety_margin;
     let guide = planner::horizon::guide_for(mission.goal, &mission.field, margin);
     let straight = (mission.goal - mission.start).norm();
