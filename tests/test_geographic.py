@@ -356,3 +356,50 @@ def test_waypoints_may_be_written_bare_or_flat_and_mean_the_same_route() -> None
         assert any(math.dist(p, (20.0, 90.0)) <= 7.0 + 1e-6 for p in points[first:])
         ends.append(d["metrics"]["length"])
     assert ends[0] == pytest.approx(ends[1], rel=1e-3)
+
+
+def test_a_geographic_fleet_and_window_plan_in_both_frames() -> None:
+    from fastapi.testclient import TestClient
+    from uavplan.service.app import create_app
+    from uavplan.service.settings import Settings
+
+    doc, polygons = geo_mission(41)
+    frame = GeoFrame(*doc["origin"])
+
+    def geo(x: float, y: float) -> dict[str, float]:
+        lat, lon, _ = frame.to_geo(x, y)
+        return {"lat": lat, "lon": lon}
+
+    fleet = {
+        "origin": doc["origin"],
+        "no_fly_zones": doc["no_fly_zones"],
+        "aircraft": [
+            {"id": "a", "start": geo(0, 0), "goal": geo(100, 100)},
+            {"id": "b", "start": geo(100, 0), "goal": [0.0, 100.0]},
+        ],
+    }
+    answer = uavplan.plan_fleet_mission(fleet)
+    assert [a["status"] for a in answer["aircraft"]] == ["reached_goal", "reached_goal"]
+    for a in answer["aircraft"]:
+        path = samples(a["segments"] + a["backup"])
+        assert not any(path.intersects(p.buffer(-1e-6)) for p in polygons)
+    assert [g["id"] for g in answer["geo"]["aircraft"]] == ["a", "b"]
+    lat, lon = answer["geo"]["aircraft"][1]["path"][-1][:2]
+    assert math.dist(frame.to_local(lat, lon)[:2], (0.0, 100.0)) < 1e-6
+    client = TestClient(create_app(Settings()))
+    r = client.post("/fleet/missions", json=fleet)
+    assert r.status_code == 200 and len(r.json()["geo"]["aircraft"]) == 2, r.text
+    window = {
+        "origin": doc["origin"],
+        "state": {"position": geo(0, 0), "velocity": [10.0, 10.0], "time": 0.0},
+        "goal": geo(100, 100),
+        "no_fly_zones": doc["no_fly_zones"],
+    }
+    r = client.post("/plan", json=window)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["geo"]["path"] and body["geo"]["origin"]["lat"] == pytest.approx(doc["origin"][0])
+    r = client.post(
+        "/plan", json={**window, "state": {**window["state"], "position": {"lat": 91.0, "lon": 0.0}}}
+    )
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "state.position.lat", r.text

@@ -214,17 +214,23 @@ def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
         raise InvalidInputError("scenario", "must be a mapping in the scenario-document format")
     if "waypoints" in scenario:
         scenario = {**scenario, "waypoints": waypoint_docs(scenario["waypoints"])}
-    if not _looks_geographic(scenario):
-        return scenario
-    # A geographic document (an origin, {lat, lon} positions, GeoJSON zones) is made local first;
-    # its warnings are Python warnings. `uavplan.airspace.localise(doc).answer(result.to_dict())`
-    # gives the answer in both frames.
+    local = _localised(scenario)
+    return scenario if local is None else local.scenario
+
+
+def _localised(doc: Mapping[str, Any]) -> Any:
+    """A geographic document (an origin, {lat, lon} positions, GeoJSON zones) made local, as a
+    ``LocalScenario`` whose warnings have been given as Python warnings; ``None`` for a local one.
+    ``uavplan.airspace.document.localise(doc).answer(result.to_dict())`` gives a mission's answer
+    in both frames; fleet answers (dicts) come in both frames already."""
+    if not isinstance(doc, Mapping) or not _looks_geographic(doc):
+        return None
     from uavplan.airspace.document import localise
 
-    local = localise(scenario)
+    local = localise(doc)
     for message in local.warnings:
-        warnings.warn(message, stacklevel=3)
-    return local.scenario
+        warnings.warn(message, stacklevel=4)
+    return local
 
 
 def _looks_geographic(doc: Mapping[str, Any]) -> bool:
@@ -245,7 +251,24 @@ def _looks_geographic(doc: Mapping[str, Any]) -> bool:
             if isinstance(doc.get(kind), list)
             for o in doc[kind]
         )
+        or _has_geo_point(doc.get("state"), "position")
+        or (
+            isinstance(doc.get("aircraft"), list)
+            and any(
+                isinstance(a, Mapping)
+                and (
+                    _has_geo_point(a, "start")
+                    or _has_geo_point(a, "goal")
+                    or _has_geo_point(a.get("state"), "position")
+                )
+                for a in doc["aircraft"]
+            )
+        )
     )
+
+
+def _has_geo_point(holder: Any, key: str) -> bool:
+    return isinstance(holder, Mapping) and isinstance(holder.get(key), Mapping)
 
 
 def waypoint_docs(value: Any) -> Any:
@@ -292,7 +315,10 @@ def plan_fleet_window(request: Mapping[str, Any], *, planner: Planner | None = N
     ``flew_on`` along its previous commitment, is ``waiting`` to depart, or has ``no_safe_plan``.
     Raises ``InvalidInputError`` naming the bad field.
     """
-    return (planner or _DEFAULT_PLANNER).plan_fleet_window(request)
+    local = _localised(request)
+    if local is None:
+        return (planner or _DEFAULT_PLANNER).plan_fleet_window(request)
+    return dict(local.answer((planner or _DEFAULT_PLANNER).plan_fleet_window(local.scenario)))
 
 
 def plan_fleet_mission(
@@ -306,4 +332,9 @@ def plan_fleet_mission(
     ``segments``, ``backup`` and ``metrics``, and the fleet's ``min_separation``, ``closest``
     pair and per-step statistics.
     """
-    return (planner or _DEFAULT_PLANNER).plan_fleet_mission(mission, time_budget_ms)
+    local = _localised(mission)
+    if local is None:
+        return (planner or _DEFAULT_PLANNER).plan_fleet_mission(mission, time_budget_ms)
+    return dict(
+        local.answer((planner or _DEFAULT_PLANNER).plan_fleet_mission(local.scenario, time_budget_ms))
+    )

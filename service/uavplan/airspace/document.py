@@ -19,6 +19,7 @@ warning. Velocities stay m/s east and north.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -49,30 +50,42 @@ class LocalScenario:
     zone_sources: list[str] = field(default_factory=list)
 
     def answer(self, result: Mapping[str, Any]) -> dict[str, Any]:
-        """A mission answer with its geographic frame beside the local one: ``geo`` holds the
-        origin, the start time, the warnings and the flown path as [lat, lon, alt, t] vertices
-        (within :data:`ANSWER_TOLERANCE_M` of the curves; ``t`` in RFC 3339 with a start time,
-        mission seconds otherwise)."""
+        """An answer with its geographic frame beside the local one: ``geo`` holds the origin,
+        the start time, the warnings, the zone sources and the planned or flown path as
+        [lat, lon, alt, t] vertices (within :data:`ANSWER_TOLERANCE_M` of the curves; ``t`` in
+        RFC 3339 with a start time, mission seconds otherwise); a fleet's, per aircraft."""
         out = dict(result)
         if self.frame is None:
             return out
+        geo: dict[str, Any] = {
+            "origin": {"lat": self.frame.lat, "lon": self.frame.lon, "alt": self.frame.alt},
+            "start_time": None if self.start_time is None else rfc3339(self.start_time),
+            "warnings": list(self.warnings),
+            "zone_sources": list(self.zone_sources),
+        }
+        aircraft = result.get("aircraft")
+        if isinstance(aircraft, list):
+            geo["aircraft"] = [
+                {"id": a.get("id"), "path": self._path(a.get("segments") or [])}
+                for a in aircraft
+                if isinstance(a, Mapping)
+            ]
+        else:
+            geo["path"] = self._path(result.get("segments") or [])
+        out["geo"] = geo
+        return out
+
+    def _path(self, segments: list[dict[str, Any]]) -> list[list[Any]]:
+        assert self.frame is not None
         up = self.altitude or 0.0
-        path = sample_path(result.get("segments") or [], ANSWER_TOLERANCE_M)
-        vertices = []
-        for p in path:
+        vertices: list[list[Any]] = []
+        for p in sample_path(segments, ANSWER_TOLERANCE_M) if segments else []:
             lat, lon, alt = self.frame.to_geo(p.x, p.y, up)
             when: str | float = p.t
             if self.start_time is not None:
                 when = rfc3339(self.start_time + timedelta(seconds=p.t))
             vertices.append([lat, lon, alt, when])
-        out["geo"] = {
-            "origin": {"lat": self.frame.lat, "lon": self.frame.lon, "alt": self.frame.alt},
-            "start_time": None if self.start_time is None else rfc3339(self.start_time),
-            "path": vertices,
-            "warnings": list(self.warnings),
-            "zone_sources": list(self.zone_sources),
-        }
-        return out
+        return vertices
 
 
 def is_geographic(doc: Mapping[str, Any]) -> bool:
@@ -89,37 +102,15 @@ def localise(doc: Mapping[str, Any]) -> LocalScenario:
         _refuse_geo_without_origin(doc)
         return LocalScenario(dict(doc))
     frame = GeoFrame.parse(doc["origin"])
-    out = {k: v for k, v in doc.items() if k not in GEO_FIELDS}
+    out = {k: v for k, v in copy.deepcopy(dict(doc)).items() if k not in GEO_FIELDS}
     local = LocalScenario(out, frame, parse_start_time(doc.get("start_time")), _altitude(doc))
     points: list[tuple[str, tuple[float, float]]] = []
 
-    def position(value: Any, name: str) -> Any:
-        if isinstance(value, Mapping):
-            xy = _geo_point(value, name, frame)
+    for name, holder, key in _position_slots(out):
+        if isinstance(holder[key], Mapping):
+            xy = _geo_point(holder[key], name, frame)
             points.append((name, xy))
-            return list(xy)
-        return value
-
-    for name in ("start", "goal"):
-        if name in out:
-            out[name] = position(out[name], name)
-    for kind in ("static_obstacles", "dynamic_obstacles"):
-        if isinstance(out.get(kind), list):
-            out[kind] = [
-                {**o, "center": position(o["center"], f"{kind}[{i}].center")}
-                if isinstance(o, Mapping) and "center" in o
-                else o
-                for i, o in enumerate(out[kind])
-            ]
-    if isinstance(out.get("waypoints"), list):
-        from uavplan._api import waypoint_docs
-
-        out["waypoints"] = [
-            {**w, "position": position(w["position"], f"waypoints[{i}].position")}
-            if isinstance(w, Mapping) and "position" in w
-            else w
-            for i, w in enumerate(waypoint_docs(out["waypoints"]))
-        ]
+            holder[key] = list(xy)
     if is_geojson(out.get("no_fly_zones")):
         out["no_fly_zones"] = _local_zones(parse(out["no_fly_zones"]), local)
     local.warnings += _distortion(frame, points, out.get("no_fly_zones"))
@@ -132,20 +123,43 @@ def _refuse_geo_without_origin(doc: Mapping[str, Any]) -> None:
             raise GeoInputError(name, "needs an origin [lat, lon, alt] to place the mission on the Earth")
     if is_geojson(doc.get("no_fly_zones")):
         raise GeoInputError("no_fly_zones", "GeoJSON zones need an origin [lat, lon, alt]")
-    places = [(name, doc.get(name)) for name in ("start", "goal")]
-    for kind, key in (
-        ("waypoints", "position"),
-        ("static_obstacles", "center"),
-        ("dynamic_obstacles", "center"),
-    ):
+    for name, holder, key in _position_slots(copy.deepcopy(dict(doc))):
+        if isinstance(holder[key], Mapping):
+            raise GeoInputError(name, "a {lat, lon} position needs an origin [lat, lon, alt]")
+
+
+def _position_slots(doc: dict[str, Any]) -> list[tuple[str, dict[str, Any], str]]:
+    """Every place of a document (scenario, window request or fleet) that holds a position: its
+    name, the mapping that holds it and the key. Waypoints are first brought to their
+    {position, radius} form in place."""
+    from uavplan._api import waypoint_docs
+
+    slots: list[tuple[str, dict[str, Any], str]] = []
+
+    def at(holder: Any, key: str, name: str) -> None:
+        if isinstance(holder, dict) and key in holder:
+            slots.append((name, holder, key))
+
+    def mission_points(d: dict[str, Any], prefix: str) -> None:
+        at(d, "start", f"{prefix}start")
+        at(d, "goal", f"{prefix}goal")
+        at(d.get("state"), "position", f"{prefix}state.position")
+
+    mission_points(doc, "")
+    if isinstance(doc.get("waypoints"), list):
+        doc["waypoints"] = waypoint_docs(doc["waypoints"])
+        for i, w in enumerate(doc["waypoints"]):
+            at(w, "position", f"waypoints[{i}].position")
+    for kind in ("static_obstacles", "dynamic_obstacles"):
         items = doc.get(kind)
         if isinstance(items, list):
-            places += [
-                (f"{kind}[{i}].{key}", o.get(key)) for i, o in enumerate(items) if isinstance(o, Mapping)
-            ]
-    for name, value in places:
-        if isinstance(value, Mapping):
-            raise GeoInputError(name, "a {lat, lon} position needs an origin [lat, lon, alt]")
+            for i, o in enumerate(items):
+                at(o, "center", f"{kind}[{i}].center")
+    if isinstance(doc.get("aircraft"), list):  # a fleet: each aircraft's own points
+        for i, a in enumerate(doc["aircraft"]):
+            if isinstance(a, dict):
+                mission_points(a, f"aircraft[{i}].")
+    return slots
 
 
 def _altitude(doc: Mapping[str, Any]) -> float | None:

@@ -452,6 +452,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for r in rows.tolist()
         ]
 
+    def in_both_frames(result: dict[str, Any], req: schemas.Geographic) -> dict[str, Any]:
+        """A fleet answer, with its ``geo`` block when the request was geographic."""
+        local = req.geographic()
+        return result if local is None else dict(local.answer(result))
+
     def check_format(req: schemas.MissionRequest) -> None:
         """A file answer needs the Earth: an origin, and for F3548 a start time (else a 422)."""
         local = req.geographic()
@@ -512,7 +517,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         budget = settings.plan_budget(req.time_budget_ms)
 
         def job(ms: float) -> JSONResponse:
-            return answer(uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner), req.samples_hz)
+            result = uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
+            return answer(result, req.samples_hz, req.geographic())
 
         try:
             return timed(request, await solve("window", request, budget, job))
@@ -611,7 +617,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         budget = settings.plan_budget(req.time_budget_ms)
 
         def job(ms: float) -> JSONResponse:
-            return PlanJSONResponse(uavplan.plan_fleet_window({**doc, "time_budget_ms": ms}, planner=planner))
+            result = uavplan.plan_fleet_window({**doc, "time_budget_ms": ms}, planner=planner)
+            return PlanJSONResponse(in_both_frames(result, req))
 
         try:
             return timed(request, await solve("fleet_window", request, budget, job))
@@ -633,7 +640,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         budget = settings.mission_budget(req.time_budget_ms)
 
         def job(ms: float) -> JSONResponse:
-            return PlanJSONResponse(uavplan.plan_fleet_mission(doc, time_budget_ms=ms, planner=planner))
+            result = uavplan.plan_fleet_mission(doc, time_budget_ms=ms, planner=planner)
+            return PlanJSONResponse(in_both_frames(result, req))
 
         try:
             return timed(request, await solve("fleet_mission", request, budget, job))

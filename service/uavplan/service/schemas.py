@@ -219,7 +219,72 @@ def sample_count(rate_hz: float, segments: int, segment_time: float) -> int:
     return segments * max(1, math.ceil(segment_time * rate_hz)) + 1
 
 
-class PlanRequest(Strict):
+class GeoPosition(Strict):
+    lat: float = Field(ge=-90.0, le=90.0, description="degrees")
+    lon: float = Field(ge=-180.0, le=180.0, description="degrees")
+    alt: float = Field(default=0.0, ge=-1e4, le=1e5, description="m above the WGS84 ellipsoid")
+
+
+GEO_NOTE = (
+    "With an origin, the document is geographic: start, goal, waypoint positions and obstacle "
+    "centres may also be {lat, lon, alt?}, and no_fly_zones GeoJSON (see docs/guide.md#geographic-documents)."
+)
+
+
+def _error_loc(field: str) -> tuple[str | int, ...]:
+    """``no_fly_zones.features[2].geometry`` as a pydantic location."""
+    return tuple(int(p) if p.isdigit() else p for p in re.findall(r"[^.\[\]]+", field))
+
+
+#: The fields of :class:`Geographic`, which the core's documents do not have.
+GEO_FIELD_NAMES = ("origin", "start_time", "altitude")
+
+
+class Geographic(Strict):
+    """The geographic fields a document may add; a document that uses them is made local (in
+    the tangent plane at ``origin``) before its own fields are validated."""
+
+    origin: tuple[float, float] | tuple[float, float, float] | GeoPosition | None = Field(
+        default=None, description="[lat, lon, alt?] of the local frame's origin. " + GEO_NOTE
+    )
+    start_time: Annotated[str, Field(max_length=64)] | None = Field(
+        default=None, description="RFC 3339 time of mission time 0 (geographic documents)"
+    )
+    altitude: float | None = Field(
+        default=None, ge=-1e4, le=1e5, description="flight height above the origin, m (geographic documents)"
+    )
+    _local: Any = PrivateAttr(default=None)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _geographic(cls, data: Any, handler: ModelWrapValidatorHandler[Self]) -> Self:
+        """A geographic document is made local before its fields are validated; what the answer
+        needs to speak both frames is kept (``geographic``)."""
+        from uavplan._api import _looks_geographic, waypoint_docs
+
+        if isinstance(data, dict) and "waypoints" in data:
+            data = {**data, "waypoints": waypoint_docs(data["waypoints"])}
+        if not isinstance(data, dict) or not _looks_geographic(data):
+            return handler(data)
+        from uavplan.airspace import GeoInputError
+        from uavplan.airspace.document import GEO_FIELDS, localise
+
+        try:
+            local = localise(data)
+        except GeoInputError as e:
+            error = PydanticCustomError("geographic", "{reason}", {"reason": e.reason})
+            details = InitErrorDetails(type=error, loc=_error_loc(e.field), input=data)
+            raise ValidationError.from_exception_data(cls.__name__, [details]) from None
+        model = handler({**local.scenario, **{k: data[k] for k in GEO_FIELDS if k in data}})
+        model._local = local
+        return model
+
+    def geographic(self) -> Any:
+        """The ``LocalScenario`` of a geographic document (``None`` for a local one)."""
+        return self._local
+
+
+class PlanRequest(Geographic):
     """One receding-horizon window (``POST /plan``)."""
 
     state: State
@@ -334,35 +399,9 @@ class PlanRequest(Strict):
         }
 
 
-class GeoPosition(Strict):
-    lat: float = Field(ge=-90.0, le=90.0, description="degrees")
-    lon: float = Field(ge=-180.0, le=180.0, description="degrees")
-    alt: float = Field(default=0.0, ge=-1e4, le=1e5, description="m above the WGS84 ellipsoid")
-
-
-GEO_NOTE = (
-    "With an origin, the document is geographic: start, goal, waypoint positions and obstacle "
-    "centres may also be {lat, lon, alt?}, and no_fly_zones GeoJSON (see docs/guide.md#geographic-documents)."
-)
-
-
-def _error_loc(field: str) -> tuple[str | int, ...]:
-    """``no_fly_zones.features[2].geometry`` as a pydantic location."""
-    return tuple(int(p) if p.isdigit() else p for p in re.findall(r"[^.\[\]]+", field))
-
-
-class Scenario(Strict):
+class Scenario(Geographic):
     """The scenario document (as ``uavplan.scenarios`` and ``GET /scenarios/{kind}`` give it)."""
 
-    origin: tuple[float, float] | tuple[float, float, float] | GeoPosition | None = Field(
-        default=None, description="[lat, lon, alt?] of the local frame's origin. " + GEO_NOTE
-    )
-    start_time: Annotated[str, Field(max_length=64)] | None = Field(
-        default=None, description="RFC 3339 time of mission time 0 (geographic documents)"
-    )
-    altitude: float | None = Field(
-        default=None, ge=-1e4, le=1e5, description="flight height above the origin, m (geographic documents)"
-    )
     name: Annotated[str, Field(max_length=200)] | None = None
     start: Point = _scenarios.START
     goal: Point = _scenarios.GOAL
@@ -400,40 +439,10 @@ class Scenario(Strict):
     def _start_velocity_moving(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
         return _nonzero(v)
 
-    _local: Any = PrivateAttr(default=None)
-
-    @model_validator(mode="wrap")
-    @classmethod
-    def _geographic(cls, data: Any, handler: ModelWrapValidatorHandler[Self]) -> Self:
-        """A geographic document is made local before its fields are validated; what the answer
-        needs to speak both frames is kept (``geographic``)."""
-        from uavplan._api import _looks_geographic, waypoint_docs
-
-        if isinstance(data, dict) and "waypoints" in data:
-            data = {**data, "waypoints": waypoint_docs(data["waypoints"])}
-        if not isinstance(data, dict) or not _looks_geographic(data):
-            return handler(data)
-        from uavplan.airspace import GeoInputError
-        from uavplan.airspace.document import GEO_FIELDS, localise
-
-        try:
-            local = localise(data)
-        except GeoInputError as e:
-            error = PydanticCustomError("geographic", "{reason}", {"reason": e.reason})
-            details = InitErrorDetails(type=error, loc=_error_loc(e.field), input=data)
-            raise ValidationError.from_exception_data(cls.__name__, [details]) from None
-        model = handler({**local.scenario, **{k: data[k] for k in GEO_FIELDS if k in data}})
-        model._local = local
-        return model
-
-    def geographic(self) -> Any:
-        """The ``LocalScenario`` of a geographic document (``None`` for a local one)."""
-        return self._local
-
     def scenario_doc(self) -> dict[str, Any]:
         """The core's scenario document (no service-only or geographic fields, no nulls)."""
         return self.model_dump(
-            exclude={"mode", "time_budget_ms", "samples_hz", "format", "origin", "start_time", "altitude"},
+            exclude={"mode", "time_budget_ms", "samples_hz", "format", *GEO_FIELD_NAMES},
             exclude_none=True,
         )
 
@@ -565,7 +574,7 @@ class FleetMissionAircraft(Strict):
     _moving = field_validator("start_velocity")(_nonzero)
 
 
-class FleetShared(Strict):
+class FleetShared(Geographic):
     """What every aircraft of a fleet shares; ``aircraft_model`` is a single document's ``aircraft``."""
 
     static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
@@ -600,8 +609,8 @@ class FleetShared(Strict):
         )
 
     def core_doc(self) -> dict[str, Any]:
-        """The core's fleet document (no service-only fields, no nulls)."""
-        return self.model_dump(exclude={"time_budget_ms"}, exclude_none=True)
+        """The core's fleet document (no service-only or geographic fields, no nulls)."""
+        return self.model_dump(exclude={"time_budget_ms", *GEO_FIELD_NAMES}, exclude_none=True)
 
 
 class FleetPlanRequest(FleetShared):
