@@ -23,7 +23,7 @@ from uavplan.airspace import GeoFrame, GeoInputError
 from uavplan.airspace.document import localise
 from uavplan.airspace.zones import convex_pieces
 
-from bench.geographic import enu, geo_mission, passes_route, samples, star
+from bench.geographic import enu, geo_mission, passes_route, projected, samples, star, to_lon_lat
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
@@ -403,3 +403,31 @@ def test_a_geographic_fleet_and_window_plan_in_both_frames() -> None:
         "/plan", json={**window, "state": {**window["state"], "position": {"lat": 91.0, "lon": 0.0}}}
     )
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "state.position.lat", r.text
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    lat=st.floats(-70.0, 70.0),
+    lon=st.floats(-179.0, 179.0),
+    centre=st.tuples(st.floats(35.0, 65.0), st.floats(35.0, 65.0)),
+    radius=st.floats(6.0, 16.0),
+    sides=st.integers(3, 9),
+    phase=st.floats(0.0, 6.28),
+)
+def test_a_random_convex_geojson_zone_is_never_entered_by_an_independent_projection(
+    lat: float, lon: float, centre: tuple[float, float], radius: float, sides: int, phase: float
+) -> None:
+    origin = (lat, lon, 100.0)
+    ring = to_lon_lat(origin, star(centre[0], centre[1], [radius] * sides, phase))
+    frame = GeoFrame(*origin)
+    goal_lat, goal_lon, _ = frame.to_geo(100.0, 100.0)
+    doc = {
+        "origin": list(origin),
+        "start": [0.0, 0.0],
+        "goal": {"lat": goal_lat, "lon": goal_lon},
+        "no_fly_zones": {"type": "Polygon", "coordinates": [ring]},
+    }
+    d = uavplan.plan_mission(doc).to_dict()
+    assert d["status"] == "reached_goal", d["reason"]
+    zone = Polygon(projected(origin, ring))
+    assert not samples(d["segments"] + d["backup"]).intersects(zone.buffer(-1e-6))
