@@ -1,12 +1,14 @@
 """Geographic missions (issue 19), checked apart from the product.
 
     python -m bench.geographic --first-seed 1001 --count 100
+    python -m bench.geographic --first-seed 1001 --count 20 --side 1000
 
 Each mission lies near a random origin (latitude within ±60°, any longitude, up to 2 km high): a
 non-convex star zone with a hole across the way, a concave zone given as a MultiPolygon, and a
 circle, all as GeoJSON and {lat, lon}. Each GeoJSON polygon is projected by pyproj (a topocentric
 east-north-up pipeline, not pymap3d, which the product uses), and shapely tests every densely
-sampled point of the flown path and its backup against it. A mission counts as arrived when it
+sampled point of the flown path and its backup against it. With ``--side`` the missions are
+:func:`wide_mission`'s instead, a kilometre or more across. A mission counts as arrived when it
 reached its goal and its path came within each waypoint's radius, in order. The tests use seeds 1
 to 21.
 """
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 from pyproj import Transformer
-from shapely.geometry import MultiPoint, Polygon
+from shapely.geometry import MultiPoint, Point, Polygon
 from uavplan.airspace import GeoFrame
 
 
@@ -119,6 +121,51 @@ def geo_mission(seed: int) -> tuple[dict[str, Any], list[Polygon]]:
     return doc, checked
 
 
+def wide_mission(seed: int, side: float) -> tuple[dict[str, Any], list[Polygon]] | None:
+    """A mission across a square of ``side`` metres: four non-convex star zones with holes, ten
+    circles and three waypoints at least 20 m from every zone, from one corner to the other.
+    ``None`` when the draw puts the goal or a waypoint inside a circle (drawn again by the caller)."""
+    rng = random.Random(seed)
+    origin = (rng.uniform(-60, 60), rng.uniform(-179, 179), rng.uniform(0, 2000))
+    frame = GeoFrame(*origin)
+
+    def geo(x: float, y: float) -> dict[str, float]:
+        lat, lon, _ = frame.to_geo(x, y)
+        return {"lat": lat, "lon": lon}
+
+    features, checked = [], []
+    for _ in range(4):
+        cx, cy = rng.uniform(0.2 * side, 0.8 * side), rng.uniform(0.2 * side, 0.8 * side)
+        radii = [
+            rng.uniform(0.05, 0.12) * side if i % 2 else rng.uniform(0.02, 0.05) * side for i in range(12)
+        ]
+        shell, hole = star(cx, cy, radii, rng.uniform(0, 6)), star(cx, cy, [0.01 * side] * 6, 0.0)
+        rings = [to_lon_lat(origin, shell), to_lon_lat(origin, hole[::-1])]
+        features.append(
+            {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": rings}}
+        )
+        checked.append(Polygon(projected(origin, rings[0]), [projected(origin, to_lon_lat(origin, hole))]))
+    circles = [((rng.uniform(0, side), rng.uniform(0, side)), rng.uniform(5.0, 15.0)) for _ in range(10)]
+    waypoints = []
+    while len(waypoints) < 3:
+        x, y = rng.uniform(0, side), rng.uniform(0, side)
+        if all(p.exterior.distance(Point(x, y)) > 20 and not p.contains(Point(x, y)) for p in checked):
+            waypoints.append({"position": geo(x, y), "radius": 5.0})
+    ends = [(0.0, 0.0), (side, side)]
+    points = ends + [frame.to_local(w["position"]["lat"], w["position"]["lon"])[:2] for w in waypoints]
+    if any(math.dist(c, p) <= r + 5.0 for c, r in circles for p in points):
+        return None
+    doc = {
+        "origin": list(origin),
+        "start": geo(*ends[0]),
+        "goal": geo(*ends[1]),
+        "waypoints": waypoints,
+        "static_obstacles": [{"center": geo(*c), "radius": r} for c, r in circles],
+        "no_fly_zones": {"type": "FeatureCollection", "features": features},
+    }
+    return doc, checked
+
+
 def passes_route(doc: dict[str, Any], segments: list[dict[str, Any]]) -> bool:
     """The flown path comes within each waypoint's radius in order (positions projected by pyproj,
     the path sampled densely)."""
@@ -141,10 +188,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--first-seed", type=int, default=1001)
     ap.add_argument("--count", type=int, default=100)
+    ap.add_argument(
+        "--side", type=float, default=None, help="fly wide_mission across a square this many metres wide"
+    )
     args = ap.parse_args(argv)
     arrived = entered = 0
     for seed in range(args.first_seed, args.first_seed + args.count):
-        doc, polygons = geo_mission(seed)
+        drawn = geo_mission(seed) if args.side is None else wide_mission(seed, args.side)
+        redraw = 0
+        while drawn is None:
+            redraw += 1
+            drawn = wide_mission(seed + 1_000_000 * redraw, args.side or 0.0)
+        doc, polygons = drawn
         result = uavplan.plan_mission(localise(doc).scenario).to_dict()
         arrived += result["status"] == "reached_goal" and passes_route(doc, result["segments"])
         path = samples(result["segments"] + result["backup"])
