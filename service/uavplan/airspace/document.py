@@ -20,6 +20,7 @@ warning. Velocities stay m/s east and north.
 from __future__ import annotations
 
 import copy
+import heapq
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -33,6 +34,8 @@ from uavplan.airspace.zones import GeoZone, is_geojson, local_pieces, parse
 
 #: Fields of a geographic document that the planner's document does not have.
 GEO_FIELDS = ("origin", "start_time", "altitude")
+#: How many of the points farthest from the origin the distortion warning measures.
+DISTORTION_SAMPLES = 16
 #: Greatest distance, m, between the answer's geographic polyline and the planned curves.
 ANSWER_TOLERANCE_M = 0.5
 
@@ -210,7 +213,10 @@ def _distortion(frame: GeoFrame, points: list[tuple[str, tuple[float, float]]], 
         and len(v) == 2
         and all(isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in v)
     ]
-    worst = max(((frame.plane_error(*xy), name) for name, xy in points + corners), default=None)
+    # The plane's error grows with the distance from the origin, so only the farthest points need
+    # the (slow, geodesic) measure: a document's every corner would cost seconds.
+    farthest = heapq.nlargest(DISTORTION_SAMPLES, points + corners, key=lambda p: math.hypot(*p[1]))
+    worst = max(((frame.plane_error(*xy), name) for name, xy in farthest), default=None)
     if worst is None or worst[0] <= PLANE_TOLERANCE_M:
         return []
     return [

@@ -14,8 +14,10 @@ measures it, and :data:`PLANE_TOLERANCE_M` is where a mission is warned about.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import pymap3d
 from pymap3d.vincenty import vdist
 
@@ -84,6 +86,19 @@ class GeoFrame:
             lat, lon, self.alt if alt is None else alt, self.lat, self.lon, self.alt
         )
         return float(e), float(n), float(u)
+
+    def to_local_many(self, lats: Sequence[float], lons: Sequence[float]) -> list[tuple[float, float]]:
+        """(east, north) of many geographic points at the origin's altitude, m, in one vectorised
+        pymap3d call."""
+        e, n, _ = pymap3d.geodetic2enu(
+            np.asarray(lats, dtype=float),
+            np.asarray(lons, dtype=float),
+            self.alt,
+            self.lat,
+            self.lon,
+            self.alt,
+        )
+        return [(float(x), float(y)) for x, y in zip(np.atleast_1d(e), np.atleast_1d(n), strict=True)]
 
     def plane_error(self, east: float, north: float) -> float:
         """How far, m, the plane distance of a local point from the origin differs from the

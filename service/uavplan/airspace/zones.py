@@ -157,7 +157,7 @@ def local_pieces(zone: GeoZone, frame: GeoFrame) -> list[Ring]:
     from shapely.geometry import Polygon
 
     def local(ring: list[tuple[float, float]]) -> Ring:
-        return [frame.to_local(lat, lon)[:2] for lon, lat in ring]
+        return frame.to_local_many([lat for _, lat in ring], [lon for lon, _ in ring])
 
     polygon = Polygon(local(zone.shell), [local(h) for h in zone.holes])
     if not polygon.is_valid:
