@@ -179,3 +179,20 @@ def test_a_bad_plan_file_is_refused_naming_the_field(change: Any, field: str, tm
     with pytest.raises(GeoInputError) as e:
         uavplan.load(bad)
     assert e.value.field == field, e.value.field
+
+
+def test_export_takes_what_it_needs_from_the_scenario_or_the_answer() -> None:
+    scenario = load(PLAN)
+    result, t = fly(scenario)  # an answer with its geo block
+    from_answer = json.loads(uavplan.export(result, "geojson"))
+    planned = uavplan.plan_mission(localise(scenario).scenario)  # a MissionResult, local only
+    from_scenario = json.loads(uavplan.export(planned, "qgc-plan", scenario=scenario))
+    home = from_scenario["mission"]["plannedHomePosition"]
+    assert (home[0], home[1]) == pytest.approx((47.3970, 8.5456), abs=1e-9)  # the TAKEOFF's position
+    fence = from_scenario["geoFence"]
+    assert fence["circles"] and len(fence["polygons"]) == len(localise(scenario).scenario["no_fly_zones"])
+    lon, lat, _ = from_answer["features"][0]["geometry"]["coordinates"][0]
+    assert (lat, lon) == pytest.approx(tuple(result["geo"]["path"][0][:2]))
+    with pytest.raises(GeoInputError) as e:
+        uavplan.export(planned, "wpl")
+    assert e.value.field == "origin"

@@ -264,22 +264,16 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     try:
         result = _load(args.result)
-        given = _load_mission(args.scenario) if args.scenario else {}
-        scenario = _localised(given).scenario
-        # A geographic scenario, or the answer to one, names its own origin and start time.
-        geo = result.get("geo") or {}
-        origin = args.origin or given.get("origin") or geo.get("origin")
-        if origin is None:
-            raise _Invalid("--origin", "needed: neither the scenario nor the result names an origin")
-        altitude = args.altitude if args.altitude is not None else given.get("altitude", 50.0)
-        settings = {"altitude": altitude, "tolerance": args.tolerance}
+        # A geographic scenario, or the answer to one, names its own origin, start time and altitude.
+        settings = {"tolerance": args.tolerance}
+        if args.altitude is not None:
+            settings["altitude"] = args.altitude
         text = uavplan.export(
             result,
             args.format,
-            origin=origin,
-            start_time=args.start_time or given.get("start_time") or geo.get("start_time"),
-            static_obstacles=scenario.get("static_obstacles", []),
-            no_fly_zones=scenario.get("no_fly_zones", []),
+            origin=args.origin,
+            start_time=args.start_time,
+            scenario=_load_mission(args.scenario) if args.scenario else None,
             **settings,
         )
     except (_Invalid, uavplan.GeoInputError) as e:

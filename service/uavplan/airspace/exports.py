@@ -275,28 +275,51 @@ def export_mission(
     result: Any,
     fmt: str,
     *,
-    origin: GeoFrame | Sequence[float] | dict[str, float],
+    origin: GeoFrame | Sequence[float] | dict[str, float] | None = None,
     start_time: datetime | str | None = None,
-    static_obstacles: Sequence[dict[str, Any]] = (),
-    no_fly_zones: Sequence[dict[str, Any]] = (),
+    scenario: dict[str, Any] | None = None,
+    static_obstacles: Sequence[dict[str, Any]] | None = None,
+    no_fly_zones: Sequence[dict[str, Any]] | None = None,
     **settings: float,
 ) -> str:
     """Mission ``result`` (a ``MissionResult`` or its dict) as the text of ``fmt`` (one of
     :data:`FORMATS`), positions in WGS84 from ``origin`` ([lat, lon, alt] of the local frame's
-    origin), with the mission's ``static_obstacles`` and ``no_fly_zones`` as exclusion zones where
-    the format has them. ``settings`` are :class:`ExportOptions`' distances (``altitude``, ``tolerance``,
-    ``acceptance_radius``, ``margin``, ``vertical_margin``). Raises :class:`GeoInputError`, a
-    ``ValueError``, naming the bad input."""
+    origin), with the mission's ``static_obstacles`` and ``no_fly_zones`` (local metres) as
+    exclusion zones where the format has them. ``settings`` are :class:`ExportOptions`' distances
+    (``altitude``, ``tolerance``, ``acceptance_radius``, ``margin``, ``vertical_margin``).
+
+    What is not given comes from ``scenario``, the mission's document when it is geographic (its
+    origin, start time, altitude, circles and zones), and then from the answer's own ``geo`` block
+    (its origin and start time). Raises :class:`GeoInputError`, a ``ValueError``, naming the bad
+    input."""
     unknown = set(settings) - {"altitude", "tolerance", "acceptance_radius", "margin", "vertical_margin"}
     if unknown:
         raise GeoInputError(sorted(unknown)[0], "unknown export setting")
-    frame = origin if isinstance(origin, GeoFrame) else GeoFrame.parse(origin)
     doc = result if isinstance(result, dict) else result.to_dict()
+    answered = doc.get("geo") or {}
+    local = None
+    if scenario is not None:
+        from uavplan.airspace.document import localise
+
+        local = localise(scenario)
+        if local.altitude is not None:
+            settings.setdefault("altitude", local.altitude)
+    if origin is None:
+        origin = local.frame if local is not None and local.frame is not None else answered.get("origin")
+    if origin is None:
+        raise GeoInputError("origin", "needed: neither the scenario nor the result names an origin")
+    if start_time is None:
+        start_time = local.start_time if local is not None else None
+        start_time = start_time or answered.get("start_time")
+    frame = origin if isinstance(origin, GeoFrame) else GeoFrame.parse(origin)
+    shared = local.scenario if local is not None else {}
     options = ExportOptions(
         origin=frame,
         start_time=parse_start_time(start_time),
-        static_obstacles=list(static_obstacles),
-        no_fly_zones=list(no_fly_zones),
+        static_obstacles=list(
+            shared.get("static_obstacles", []) if static_obstacles is None else static_obstacles
+        ),
+        no_fly_zones=list(shared.get("no_fly_zones", []) if no_fly_zones is None else no_fly_zones),
         **{k: float(v) for k, v in settings.items()},
     )
     return export(doc, fmt, options)
