@@ -431,3 +431,46 @@ def test_a_random_convex_geojson_zone_is_never_entered_by_an_independent_project
     assert d["status"] == "reached_goal", d["reason"]
     zone = Polygon(projected(origin, ring))
     assert not samples(d["segments"] + d["backup"]).intersects(zone.buffer(-1e-6))
+
+
+def test_fleet_aircraft_fly_their_own_waypoint_routes_in_both_frames() -> None:
+    from fastapi.testclient import TestClient
+    from uavplan.service.app import create_app
+    from uavplan.service.settings import Settings
+
+    frame = GeoFrame(47.0, 8.0, 400.0)
+
+    def geo(x: float, y: float) -> dict[str, float]:
+        lat, lon, _ = frame.to_geo(x, y)
+        return {"lat": lat, "lon": lon}
+
+    routes = {"a": [(80.0, 20.0)], "b": [(20.0, 20.0), (50.0, 60.0)]}
+    fleet = {
+        "origin": [47.0, 8.0, 400.0],
+        "aircraft": [
+            {
+                "id": "a",
+                "start": [0.0, 0.0],
+                "goal": [100.0, 100.0],
+                "waypoints": [geo(*p) for p in routes["a"]],
+            },
+            {
+                "id": "b",
+                "start": [100.0, 0.0],
+                "goal": [0.0, 100.0],
+                "waypoints": [list(p) for p in routes["b"]],
+            },
+        ],
+    }
+    client = TestClient(create_app(Settings()))
+    r = client.post("/fleet/missions", json=fleet)
+    assert r.status_code == 200, r.text
+    for a in r.json()["aircraft"]:
+        assert a["status"] == "reached_goal", a["reason"]
+        assert [p["index"] for p in a["waypoints_passed"]] == list(range(len(routes[a["id"]])))
+        points = [(p.x, p.y) for p in samples(a["segments"], 500).geoms]
+        k = 0
+        for w in routes[a["id"]]:
+            k = next(i for i in range(k, len(points)) if math.dist(points[i], w) <= 5.0 + 1e-6)
+    r = client.post("/fleet/missions", json={**fleet, "waypoints": [[50.0, 50.0]]})
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints", r.text

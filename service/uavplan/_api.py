@@ -212,8 +212,7 @@ def plan_window(
 def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
     if not isinstance(scenario, Mapping):
         raise InvalidInputError("scenario", "must be a mapping in the scenario-document format")
-    if "waypoints" in scenario:
-        scenario = {**scenario, "waypoints": waypoint_docs(scenario["waypoints"])}
+    scenario = with_waypoint_docs(scenario)
     local = _localised(scenario)
     return scenario if local is None else local.scenario
 
@@ -235,16 +234,12 @@ def _localised(doc: Mapping[str, Any]) -> Any:
 
 def _looks_geographic(doc: Mapping[str, Any]) -> bool:
     """Cheaply, without importing the airspace libraries: the document uses a geographic form."""
-    waypoints = doc.get("waypoints")
     return (
         any(k in doc for k in ("origin", "start_time", "altitude"))
         or isinstance(doc.get("no_fly_zones"), Mapping)
         or isinstance(doc.get("start"), Mapping)
         or isinstance(doc.get("goal"), Mapping)
-        or (
-            isinstance(waypoints, list)
-            and any(isinstance(w, Mapping) and isinstance(w.get("position"), Mapping) for w in waypoints)
-        )
+        or _has_geo_waypoint(doc)
         or any(
             isinstance(o, Mapping) and isinstance(o.get("center"), Mapping)
             for kind in ("static_obstacles", "dynamic_obstacles")
@@ -260,6 +255,7 @@ def _looks_geographic(doc: Mapping[str, Any]) -> bool:
                     _has_geo_point(a, "start")
                     or _has_geo_point(a, "goal")
                     or _has_geo_point(a.get("state"), "position")
+                    or _has_geo_waypoint(a)
                 )
                 for a in doc["aircraft"]
             )
@@ -267,8 +263,28 @@ def _looks_geographic(doc: Mapping[str, Any]) -> bool:
     )
 
 
+def _has_geo_waypoint(holder: Mapping[str, Any]) -> bool:
+    waypoints = holder.get("waypoints")
+    return isinstance(waypoints, list) and any(_has_geo_point(w, "position") for w in waypoints)
+
+
 def _has_geo_point(holder: Any, key: str) -> bool:
     return isinstance(holder, Mapping) and isinstance(holder.get(key), Mapping)
+
+
+def with_waypoint_docs(doc: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``doc`` with its waypoints, and each fleet aircraft's, in the document's form."""
+    out = dict(doc)
+    if "waypoints" in out:
+        out["waypoints"] = waypoint_docs(out["waypoints"])
+    if isinstance(out.get("aircraft"), list):
+        out["aircraft"] = [
+            {**a, "waypoints": waypoint_docs(a["waypoints"])}
+            if isinstance(a, Mapping) and "waypoints" in a
+            else a
+            for a in out["aircraft"]
+        ]
+    return out
 
 
 def waypoint_docs(value: Any) -> Any:
@@ -315,6 +331,7 @@ def plan_fleet_window(request: Mapping[str, Any], *, planner: Planner | None = N
     ``flew_on`` along its previous commitment, is ``waiting`` to depart, or has ``no_safe_plan``.
     Raises ``InvalidInputError`` naming the bad field.
     """
+    request = with_waypoint_docs(request) if isinstance(request, Mapping) else request
     local = _localised(request)
     if local is None:
         return (planner or _DEFAULT_PLANNER).plan_fleet_window(request)
@@ -332,6 +349,7 @@ def plan_fleet_mission(
     ``segments``, ``backup`` and ``metrics``, and the fleet's ``min_separation``, ``closest``
     pair and per-step statistics.
     """
+    mission = with_waypoint_docs(mission) if isinstance(mission, Mapping) else mission
     local = _localised(mission)
     if local is None:
         return (planner or _DEFAULT_PLANNER).plan_fleet_mission(mission, time_budget_ms)

@@ -24,6 +24,7 @@ fn swap(n: usize, radius: f64, max_steps: Option<usize>) -> FleetMission {
                 priority: 0,
                 altitude: None,
                 config: PlannerConfig::default(),
+                waypoints: Vec::new(),
             }
         })
         .collect();

@@ -67,6 +67,16 @@ pub struct WaypointDoc {
     pub radius: f64,
 }
 
+impl WaypointDoc {
+    /// The planner's waypoint.
+    pub fn waypoint(&self) -> crate::waypoint::Waypoint {
+        crate::waypoint::Waypoint {
+            position: v(self.position),
+            radius: self.radius,
+        }
+    }
+}
+
 fn default_acceptance_radius() -> f64 {
     crate::waypoint::DEFAULT_ACCEPTANCE_RADIUS
 }
@@ -346,14 +356,7 @@ impl Scenario {
             field: self.field(),
             config: self.config(),
             max_steps: self.max_steps,
-            waypoints: self
-                .waypoints
-                .iter()
-                .map(|w| crate::waypoint::Waypoint {
-                    position: v(w.position),
-                    radius: w.radius,
-                })
-                .collect(),
+            waypoints: self.waypoints.iter().map(WaypointDoc::waypoint).collect(),
         }
     }
 

@@ -119,6 +119,7 @@ fn mission(pairs: &[(Vec2, Vec2)], field: ObstacleField) -> FleetMission {
                 priority: (i % 3) as i64,
                 altitude: None,
                 config: PlannerConfig::default(),
+                waypoints: Vec::new(),
             })
             .collect(),
         field,
@@ -239,6 +240,7 @@ fn a_fleet_of_one_ends_as_the_single_mission_does() {
                 priority: 0,
                 altitude: None,
                 config: single.config,
+                waypoints: single.waypoints.clone(),
             }],
             field: single.field.clone(),
             separation: SEPARATION,
@@ -258,4 +260,32 @@ fn a_fleet_of_one_ends_as_the_single_mission_does() {
     }
     // The set must exercise the stall rule, not only arrivals.
     assert!(holding > 0, "no scenario ended holding");
+}
+
+#[test]
+fn aircraft_fly_their_own_waypoint_routes_through_each_other_and_stay_separated() {
+    // Four aircraft on a swap, each sent round a waypoint off its straight
+    // line first, so that the routes cross away from the middle too.
+    let mut m = mission(&swap(4, 90.0), ObstacleField::default());
+    for a in &mut m.aircraft {
+        let across = Vec2::new(-a.start.y, a.start.x) * 0.6;
+        a.waypoints = vec![planner::waypoint::Waypoint {
+            position: a.start * 0.3 + across,
+            radius: 5.0,
+        }];
+    }
+    separated_under_failures(&m, &|_, _| false);
+    let result = plan_fleet_mission(&m, None, &|_, _| false).expect("valid fleet");
+    for (a, r) in m.aircraft.iter().zip(&result.members) {
+        assert_eq!(r.status, MemberStatus::ReachedGoal, "{:?}", r.reason);
+        let w = a.waypoints[0];
+        let closest = r
+            .segments
+            .iter()
+            .flat_map(|s| (0..=2000).map(move |k| s.curve.point(k as f64 / 2000.0)))
+            .map(|p| (p - w.position).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest <= w.radius, "waypoint missed by {closest} m");
+        assert_eq!(r.waypoints_passed.len(), 1);
+    }
 }

@@ -147,12 +147,12 @@ def _position_slots(doc: dict[str, Any]) -> list[tuple[str, dict[str, Any], str]
         at(d, "start", f"{prefix}start")
         at(d, "goal", f"{prefix}goal")
         at(d.get("state"), "position", f"{prefix}state.position")
+        if isinstance(d.get("waypoints"), list):
+            d["waypoints"] = waypoint_docs(d["waypoints"])
+            for i, w in enumerate(d["waypoints"]):
+                at(w, "position", f"{prefix}waypoints[{i}].position")
 
     mission_points(doc, "")
-    if isinstance(doc.get("waypoints"), list):
-        doc["waypoints"] = waypoint_docs(doc["waypoints"])
-        for i, w in enumerate(doc["waypoints"]):
-            at(w, "position", f"waypoints[{i}].position")
     for kind in ("static_obstacles", "dynamic_obstacles"):
         items = doc.get(kind)
         if isinstance(items, list):

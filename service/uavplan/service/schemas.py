@@ -260,10 +260,10 @@ class Geographic(Strict):
     def _geographic(cls, data: Any, handler: ModelWrapValidatorHandler[Self]) -> Self:
         """A geographic document is made local before its fields are validated; what the answer
         needs to speak both frames is kept (``geographic``)."""
-        from uavplan._api import _looks_geographic, waypoint_docs
+        from uavplan._api import _looks_geographic, with_waypoint_docs
 
-        if isinstance(data, dict) and "waypoints" in data:
-            data = {**data, "waypoints": waypoint_docs(data["waypoints"])}
+        if isinstance(data, dict):
+            data = dict(with_waypoint_docs(data))
         if not isinstance(data, dict) or not _looks_geographic(data):
             return handler(data)
         from uavplan.airspace import GeoInputError
@@ -562,6 +562,11 @@ class FleetMissionAircraft(Strict):
     id: AircraftId
     start: Point
     goal: Point
+    waypoints: list[Waypoint] = Field(
+        default_factory=list,
+        max_length=MAX_WAYPOINTS,
+        description="its via points, passed in order before its goal",
+    )
     start_velocity: Velocity | None = None
     priority: Priority = Field(default=0, description="higher is planned first (ASTM F3548)")
     altitude: AltitudeBand | None = None

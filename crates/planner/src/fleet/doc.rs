@@ -302,6 +302,7 @@ pub fn run_fleet_window(
                     velocity: e.state.velocity.map(v),
                     time: e.state.time,
                 },
+                route: None,
                 goal: v(e.goal),
                 priority: e.priority,
                 altitude: e.altitude,
@@ -425,6 +426,9 @@ pub struct MissionMemberDoc {
     /// `segment_time` must be the fleet's.
     #[serde(default)]
     pub limits: Option<Limits>,
+    /// Via points it passes in order before its goal (see `waypoint`).
+    #[serde(default)]
+    pub waypoints: Vec<crate::scenario::WaypointDoc>,
 }
 
 /// One aircraft's part of a fleet mission's answer.
@@ -451,6 +455,8 @@ pub struct MissionMemberAnswerDoc {
     pub flew_on: usize,
     /// Steps it waited to depart.
     pub waited: usize,
+    /// Each of its waypoints passed, in order.
+    pub waypoints_passed: Vec<crate::waypoint::WaypointPass>,
 }
 
 /// The closest two aircraft came.
@@ -513,7 +519,7 @@ pub fn fleet_mission(doc: Value) -> Result<(FleetMission, Vec<String>, Option<St
     if !shared.waypoints.is_empty() {
         return Err(invalid(
             "waypoints",
-            "fleet missions do not take waypoint routes yet",
+            "a fleet shares no route: give each aircraft its own waypoints",
         ));
     }
     let entries: Vec<MissionMemberDoc> = members(split.aircraft)?;
@@ -535,6 +541,7 @@ pub fn fleet_mission(doc: Value) -> Result<(FleetMission, Vec<String>, Option<St
                 limits: e.limits.unwrap_or(base.limits),
                 ..base
             },
+            waypoints: e.waypoints.iter().map(|w| w.waypoint()).collect(),
         })
         .collect();
     let mission = FleetMission {
@@ -562,7 +569,7 @@ fn validate_mission(m: &FleetMission, entries: &[MissionMemberDoc]) -> Result<()
             field: m.field.clone(),
             config: a.config,
             max_steps: m.max_steps,
-            waypoints: Vec::new(),
+            waypoints: a.waypoints.clone(),
         };
         alone
             .validate()
@@ -625,6 +632,7 @@ pub fn mission_answer(
                 planned: m.planned,
                 flew_on: m.flew_on,
                 waited: m.waited,
+                waypoints_passed: m.waypoints_passed.clone(),
             })
             .collect(),
         separation,

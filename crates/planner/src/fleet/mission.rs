@@ -3,14 +3,16 @@
 //! committed to after that window.
 
 use super::route::FleetRoute;
+use super::RouteLeg;
 use super::{plan_fleet_window, FleetWindow, Member, Outcome};
 use crate::bezier::Vec2;
 use crate::guidance::GuideCache;
 use crate::guidance::GuideMap;
 use crate::horizon::{PlannerConfig, Segment, State};
 use crate::keepout::Flight;
-use crate::mission::{Committed, Mission, MissionMetrics, StuckDetector, StuckSettings};
+use crate::mission::{Committed, Mission, MissionMetrics, Route, StuckDetector, StuckSettings};
 use crate::obstacles::ObstacleField;
+use crate::waypoint::{closest_approach, Waypoint, WaypointPass};
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -30,6 +32,27 @@ pub struct FleetAircraft {
     pub altitude: Option<[f64; 2]>,
     /// How its windows plan.
     pub config: PlannerConfig,
+    /// Via points it passes in order before its goal (see `waypoint`).
+    pub waypoints: Vec<Waypoint>,
+}
+
+impl FleetAircraft {
+    /// The points it passes in order after its start: each waypoint, then
+    /// its goal.
+    fn route_point(&self, k: usize) -> Option<Vec2> {
+        match k.cmp(&self.waypoints.len()) {
+            std::cmp::Ordering::Less => Some(self.waypoints[k].position),
+            std::cmp::Ordering::Equal => Some(self.goal),
+            std::cmp::Ordering::Greater => None,
+        }
+    }
+}
+
+/// What re-routing an aircraft onto its next leg needs.
+struct RouteContext<'a> {
+    field: &'a ObstacleField,
+    guides: &'a GuideCache,
+    deadline: Option<Instant>,
 }
 
 /// A fleet mission's inputs.
@@ -86,6 +109,8 @@ pub struct MemberResult {
     pub flew_on: usize,
     /// Steps it waited to depart.
     pub waited: usize,
+    /// Each of its waypoints passed, in order.
+    pub waypoints_passed: Vec<WaypointPass>,
 }
 
 /// One fleet step.
@@ -151,6 +176,8 @@ struct Flying {
     planned: usize,
     flew_on: usize,
     waited: usize,
+    /// Its waypoints passed so far, and where.
+    passes: Vec<WaypointPass>,
 }
 
 impl Flying {
@@ -170,7 +197,7 @@ impl Flying {
             previous: None,
             flown: Vec::new(),
             route: FleetRoute::new(
-                a.goal,
+                a.route_point(0).unwrap_or(a.goal),
                 config.guidance,
                 field,
                 config.safety_margin,
@@ -183,7 +210,69 @@ impl Flying {
             planned: 0,
             flew_on: 0,
             waited: 0,
+            passes: Vec::new(),
         }
+    }
+
+    /// Its goal this step and its place on its route: the next waypoint,
+    /// passed on the way to the point after it once within reach (as a
+    /// single mission's), or its own goal once every waypoint is passed.
+    fn target(&self, a: &FleetAircraft) -> (Vec2, Option<RouteLeg>) {
+        let k = self.passes.len();
+        let Some(w) = a.waypoints.get(k).copied() else {
+            return (a.goal, None);
+        };
+        let limits = &a.config.limits;
+        let reach = 0.75 * a.config.segments_per_window as f64 * limits.max_length;
+        let near = self.route.distance_to_go(self.state.position) - w.radius <= reach;
+        let next = a.route_point(k + 1).unwrap_or(a.goal);
+        let pass = near.then_some((w, next, k + 1 < a.waypoints.len()));
+        (w.position, Some(RouteLeg { pass }))
+    }
+
+    /// Records the waypoints `segment` passes; on each, the route leads to
+    /// the next point and progress is judged afresh.
+    fn pass_waypoints(&mut self, a: &FleetAircraft, segment: &Segment, cx: &RouteContext) {
+        while let Some(w) = a.waypoints.get(self.passes.len()).copied() {
+            let (distance, u) = closest_approach(&segment.curve, w.position);
+            if distance > w.radius {
+                break;
+            }
+            self.passes.push(WaypointPass {
+                index: self.passes.len(),
+                time: segment.start_time + u * (segment.end_time() - segment.start_time),
+                distance,
+            });
+            let goal = a.route_point(self.passes.len()).unwrap_or(a.goal);
+            self.route = FleetRoute::new(
+                goal,
+                a.config.guidance,
+                cx.field,
+                a.config.safety_margin,
+                cx.guides,
+                cx.deadline,
+            );
+            self.stuck
+                .new_leg(self.route.distance_to_go(segment.curve.p[2]));
+        }
+    }
+
+    /// Flies the first segment of `c`, passing the waypoints it reaches;
+    /// it arrives when that segment ends at its goal with every waypoint
+    /// passed. Then judges its progress.
+    fn fly_on_route(&mut self, c: Committed, a: &FleetAircraft, cx: &RouteContext) {
+        let segment = c.chain()[0];
+        let at_goal = self.fly(c, a.goal);
+        self.pass_waypoints(a, &segment, cx);
+        if at_goal && self.route_done(a) {
+            self.ended = Some((MemberStatus::ReachedGoal, None));
+        }
+        self.judge_progress();
+    }
+
+    /// Every waypoint is passed: arriving at the goal ends its flight.
+    fn route_done(&self, a: &FleetAircraft) -> bool {
+        self.passes.len() == a.waypoints.len()
     }
 
     /// Still flying (or waiting to depart), and still trying to get there.
@@ -288,7 +377,19 @@ fn step_budget(mission: &FleetMission) -> usize {
         let longest = mission
             .aircraft
             .iter()
-            .map(|a| (a.goal - a.start).norm() / a.config.limits.min_length)
+            .map(|a| {
+                // Along its route: start, each waypoint, goal.
+                let mut from = a.start;
+                let length: f64 = (0..=a.waypoints.len())
+                    .filter_map(|k| a.route_point(k))
+                    .map(|p| {
+                        let leg = (p - from).norm();
+                        from = p;
+                        leg
+                    })
+                    .sum();
+                length / a.config.limits.min_length
+            })
             .fold(0.0, f64::max);
         (4.0 * longest).ceil() as usize + 40 + mission.aircraft.len()
     })
@@ -312,9 +413,11 @@ fn fleet_step(
         .iter()
         .map(|&i| {
             let a = &mission.aircraft[i];
+            let (goal, route) = flying[i].target(a);
             Member {
                 state: flying[i].state,
-                goal: a.goal,
+                goal,
+                route,
                 priority: a.priority,
                 altitude: a.altitude,
                 config: a.config,
@@ -346,27 +449,26 @@ fn fleet_step(
         no_safe_plan: 0,
         wall_time_ms: 0.0,
     };
+    let cx = RouteContext {
+        field: &mission.field,
+        guides,
+        deadline,
+    };
     for (k, step) in results.into_iter().enumerate() {
         let i = active[k];
         let f = &mut flying[i];
-        let goal = mission.aircraft[i].goal;
-        let dt = mission.aircraft[i].config.limits.segment_time;
+        let a = &mission.aircraft[i];
+        let dt = a.config.limits.segment_time;
         match (step.outcome, step.commitment) {
             (Outcome::Planned(_), Some(c)) => {
                 report.planned += 1;
                 f.planned += 1;
-                if f.fly(c, goal) {
-                    f.ended = Some((MemberStatus::ReachedGoal, None));
-                }
-                f.judge_progress();
+                f.fly_on_route(c, a, &cx);
             }
             (Outcome::FlewOn, Some(c)) => {
                 report.flew_on += 1;
                 f.flew_on += 1;
-                if f.fly(c, goal) {
-                    f.ended = Some((MemberStatus::ReachedGoal, None));
-                }
-                f.judge_progress();
+                f.fly_on_route(c, a, &cx);
             }
             (Outcome::Waiting, _) => {
                 report.waiting += 1;
@@ -458,7 +560,7 @@ fn alone(a: &FleetAircraft, field: &ObstacleField) -> Mission {
         field: field.clone(),
         config: a.config,
         max_steps: None,
-        waypoints: Vec::new(),
+        waypoints: a.waypoints.clone(),
     }
 }
 
@@ -481,5 +583,6 @@ fn member_result(f: Flying, alone: &Mission) -> MemberResult {
         planned: f.planned,
         flew_on: f.flew_on,
         waited: f.waited,
+        waypoints_passed: f.passes,
     }
 }

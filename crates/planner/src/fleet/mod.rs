@@ -47,10 +47,11 @@ use crate::backup::still_clear;
 use crate::bezier::Vec2;
 use crate::error::{invalid, require_finite, require_finite_point};
 use crate::guidance::{GuideCache, GuideMap};
-use crate::horizon::{plan_window_accounted, PlannerConfig, State, WindowPlan, WindowRequest};
+use crate::horizon::{plan_window_accounted, Leg, PlannerConfig, State, WindowPlan, WindowRequest};
 use crate::keepout::Keepout;
 use crate::mission::Committed;
 use crate::obstacles::{ObstacleField, ObstacleId, ObstacleKind};
+use crate::waypoint::Waypoint;
 use crate::PlanError;
 use std::time::Instant;
 
@@ -77,6 +78,19 @@ pub struct Member {
     /// its commitment, its holding pattern, without planning, and stays
     /// everyone else's traffic.
     pub holding: bool,
+    /// Where it stands on its waypoint route; `None` when `goal` is its
+    /// mission's own (see `waypoint`).
+    pub route: Option<RouteLeg>,
+}
+
+/// A fleet aircraft's place on its waypoint route: `goal` is its next
+/// waypoint, never landed on, and once that is within reach its windows
+/// first try to pass it on the way to the point after it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteLeg {
+    /// The waypoint within reach, the point after it, and whether that is a
+    /// waypoint too; `None` while the waypoint is out of reach.
+    pub pass: Option<(Waypoint, Vec2, bool)>,
 }
 
 /// What became of one aircraft in a fleet window.
@@ -277,8 +291,24 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             .map(|p| p.plan_rest())
             .filter(|rest| !rest.is_empty()),
         deadline: w.deadline,
-        leg: None,
+        leg: m.route.map(|_| Leg {
+            via: None,
+            goal_is_waypoint: true,
+        }),
     };
+    let passing = m
+        .route
+        .and_then(|r| r.pass)
+        .map(|(waypoint, next, next_is_waypoint)| WindowRequest {
+            goal: next,
+            // The guide to the point after the waypoint, from the cache.
+            guide: None,
+            leg: Some(Leg {
+                via: Some(waypoint),
+                goal_is_waypoint: next_is_waypoint,
+            }),
+            ..req
+        });
     let planned = if m.holding {
         Err(PlanError::Infeasible {
             reason: "holding: its mission gave up making progress".into(),
@@ -288,7 +318,10 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             reason: "failure injected".into(),
         })
     } else {
-        plan_window_accounted(&req).map_err(|f| f.error)
+        // Passing the waypoint first; without a plan that does, heading for it.
+        passing
+            .and_then(|p| plan_window_accounted(&p).ok())
+            .map_or_else(|| plan_window_accounted(&req).map_err(|f| f.error), Ok)
     };
     let wall_time_ms = || began.elapsed().as_secs_f64() * 1e3;
     let step = |outcome, commitment, error| MemberStep {
