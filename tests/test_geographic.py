@@ -474,3 +474,21 @@ def test_fleet_aircraft_fly_their_own_waypoint_routes_in_both_frames() -> None:
             k = next(i for i in range(k, len(points)) if math.dist(points[i], w) <= 5.0 + 1e-6)
     r = client.post("/fleet/missions", json={**fleet, "waypoints": [[50.0, 50.0]]})
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "waypoints", r.text
+
+
+def test_the_python_window_takes_a_geographic_state_goal_and_zones() -> None:
+    doc, polygons = geo_mission(51)
+    frame = GeoFrame(*doc["origin"])
+    lat, lon, _ = frame.to_geo(0.0, 0.0)
+    result = uavplan.plan_window(
+        state={"position": {"lat": lat, "lon": lon}, "velocity": [10.0, 10.0], "time": 0.0},
+        goal=doc["goal"],
+        no_fly_zones=doc["no_fly_zones"],
+        origin=doc["origin"],
+    )
+    d = result.to_dict()
+    assert d["segments"][0]["control_points"][0] == pytest.approx([0.0, 0.0], abs=1e-6)
+    assert not samples(d["segments"]).intersects(polygons[0].buffer(-1e-6))
+    with pytest.raises(GeoInputError) as e:
+        uavplan.plan_window(state={"position": [0, 0], "velocity": [10, 0]}, goal={"lat": 47.0, "lon": 8.0})
+    assert e.value.field == "goal"

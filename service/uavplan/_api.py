@@ -113,12 +113,13 @@ def trap_scenarios(objective: str = "length") -> list[dict[str, Any]]:
 
 def plan_window(
     state: State | Mapping[str, Any],
-    goal: Sequence[float] | np.ndarray,
+    goal: Sequence[float] | np.ndarray | Mapping[str, float],
     static_obstacles: Iterable[Any] | np.ndarray | None = None,
     dynamic_obstacles: Iterable[Any] | np.ndarray | None = None,
     *,
     trajectory_obstacles: Iterable[Any] | None = None,
-    no_fly_zones: Iterable[Any] | None = None,
+    no_fly_zones: Iterable[Any] | Mapping[str, Any] | None = None,
+    origin: Sequence[float] | Mapping[str, float] | None = None,
     objective: str = "length",
     limits: Limits | Mapping[str, Any] | None = None,
     segments: int | None = None,
@@ -167,6 +168,8 @@ def plan_window(
     the last ``lap`` a closed lap repeated), kept ``radius`` metres from at every instant.
     ``no_fly_zones``: convex polygons, each ``{"vertices": [[x, y], ...]}`` (either winding),
     never entered and kept ``safety_margin`` metres from, in continuous time.
+    ``origin``: [lat, lon, alt] of the local frame; with it the state's position and the goal may
+    be {lat, lon} and ``no_fly_zones`` GeoJSON (docs/guide.md#geographic-documents).
     ``planner``: the handle whose guide cache the window uses (a service
     owns one; default: this module's).
     """
@@ -176,10 +179,12 @@ def plan_window(
         "static_obstacles": _obstacles(static_obstacles, "static_obstacles"),
         "dynamic_obstacles": _obstacles(dynamic_obstacles, "dynamic_obstacles"),
         "trajectory_obstacles": list(trajectory_obstacles or []),
-        "no_fly_zones": list(no_fly_zones or []),
+        "no_fly_zones": no_fly_zones if isinstance(no_fly_zones, Mapping) else list(no_fly_zones or []),
         "objective": objective,
         "safety_margin": safety_margin,
     }
+    if origin is not None:
+        doc["origin"] = origin
     if limits is not None:
         doc["limits"] = limits
     if segments is not None:
@@ -206,7 +211,8 @@ def plan_window(
         doc["warm_start_backup"] = _segments(warm_start_backup)
     if time_budget_ms is not None:
         doc["time_budget_ms"] = time_budget_ms
-    return (planner or _DEFAULT_PLANNER).plan_window(doc)
+    local = _localised(doc)
+    return (planner or _DEFAULT_PLANNER).plan_window(doc if local is None else local.scenario)
 
 
 def _scenario(scenario: Mapping[str, Any]) -> Mapping[str, Any]:
