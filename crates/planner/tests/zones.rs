@@ -47,6 +47,22 @@ fn least_clearance(curves: &[QuadBezier], zones: &[Vec<Vec2>]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The flown and committed curves of a mission that must have arrived.
+fn arrived_curves(result: &planner::mission::MissionResult, what: &str) -> Vec<QuadBezier> {
+    assert_eq!(
+        result.status,
+        MissionStatus::ReachedGoal,
+        "{what}: {:?}",
+        result.reason
+    );
+    result
+        .segments
+        .iter()
+        .chain(&result.backup)
+        .map(|s| s.curve)
+        .collect()
+}
+
 /// The default scenario's mission with `zones` as its no-fly zones.
 fn default_mission_among(zones: &[Vec<Vec2>]) -> planner::mission::Mission {
     let mut mission = Scenario::default().mission();
@@ -82,18 +98,7 @@ fn missions_fly_round_convex_zones_across_their_path_and_never_enter() {
     for (k, zones) in layouts.iter().enumerate() {
         let mission = default_mission_among(zones);
         let result = plan_mission(&mission, None).expect("valid mission");
-        assert_eq!(
-            result.status,
-            MissionStatus::ReachedGoal,
-            "layout {k}: {:?}",
-            result.reason
-        );
-        let curves: Vec<QuadBezier> = result
-            .segments
-            .iter()
-            .chain(&result.backup)
-            .map(|s| s.curve)
-            .collect();
+        let curves = arrived_curves(&result, &format!("layout {k}"));
         let straight = QuadBezier::new(
             mission.start,
             (mission.start + mission.goal) * 0.5,
@@ -193,18 +198,7 @@ fn the_guide_routes_round_a_cup_of_zones_open_toward_the_start() {
     );
     assert!(to_go.distance_from(inside) > (mission.goal - inside).norm() + 20.0);
     let result = plan_mission(&mission, None).expect("valid mission");
-    assert_eq!(
-        result.status,
-        MissionStatus::ReachedGoal,
-        "{:?}",
-        result.reason
-    );
-    let curves: Vec<QuadBezier> = result
-        .segments
-        .iter()
-        .chain(&result.backup)
-        .map(|s| s.curve)
-        .collect();
+    let curves = arrived_curves(&result, "cup");
     let clearance = least_clearance(&curves, &cup);
     assert!(clearance >= margin - 1e-6, "{clearance}");
 }
