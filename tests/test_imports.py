@@ -21,7 +21,7 @@ from uavplan import cli
 from uavplan.airspace import GeoInputError
 from uavplan.airspace.document import localise
 
-from bench.geographic import enu, samples
+from bench.geographic import enu, passes_route, samples
 
 PLAN = Path(__file__).parent / "data" / "qgc-survey-rtl.plan"
 
@@ -40,16 +40,6 @@ def fly(scenario: dict[str, Any]) -> tuple[dict[str, Any], Transformer]:
 def local(t: Transformer, lat: float, lon: float) -> tuple[float, float]:
     e, n, _ = t.transform(lat, lon, 0.0)
     return e, n
-
-
-def passes_in_order(path: list[tuple[float, float]], targets: list[tuple[float, float, float]]) -> bool:
-    k = 0
-    for x, y, r in targets:
-        while k < len(path) and (path[k][0] - x) ** 2 + (path[k][1] - y) ** 2 > r * r:
-            k += 1
-        if k == len(path):
-            return False
-    return True
 
 
 def test_a_qgroundcontrol_plan_imports_with_its_skipped_commands_named() -> None:
@@ -78,12 +68,7 @@ def test_the_imported_plan_flies_its_route_and_keeps_to_its_fence() -> None:
     scenario = load(PLAN)
     result, t = fly(scenario)
     assert result["status"] == "reached_goal", result["reason"]
-    flown = samples(result["segments"])
-    path = [(p.x, p.y) for p in flown.geoms]
-    targets = [
-        (*local(t, w["position"]["lat"], w["position"]["lon"]), w["radius"]) for w in scenario["waypoints"]
-    ]
-    assert passes_in_order(path, targets)
+    assert passes_route(scenario, result["segments"]), "a waypoint was missed, or passed out of order"
     fence = json.loads(PLAN.read_text())["geoFence"]
     exclusion, inclusion = (
         Polygon([local(t, lat, lon) for lat, lon in p["polygon"]]) for p in fence["polygons"]

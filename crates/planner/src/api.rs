@@ -770,6 +770,8 @@ pub struct DefaultsDoc {
     pub optimal_energy_per_metre: f64,
     /// What a fleet's `separation` is when omitted, m.
     pub separation: f64,
+    /// A waypoint's acceptance radius when it names none, m.
+    pub waypoint_radius: f64,
     /// The most aircraft a fleet document may hold.
     pub max_fleet: usize,
     /// The bound of every numeric setting, as validation applies it.
@@ -803,6 +805,7 @@ pub fn defaults() -> DefaultsDoc {
         optimal_speed: speed,
         optimal_energy_per_metre: e,
         separation: crate::fleet::DEFAULT_SEPARATION,
+        waypoint_radius: crate::waypoint::DEFAULT_ACCEPTANCE_RADIUS,
         max_fleet: crate::fleet::doc::MAX_FLEET,
         bounds: crate::bounds::ALL.to_vec(),
         window_request: WindowRequestDoc::default(),

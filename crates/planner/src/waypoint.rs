@@ -13,6 +13,7 @@
 
 use crate::bezier::{QuadBezier, Vec2};
 use crate::error::{invalid, require_finite, require_finite_point, PlanError};
+use crate::horizon::{PlannerConfig, Segment};
 use serde::{Deserialize, Serialize};
 
 /// The acceptance radius of a waypoint that names none, m.
@@ -40,10 +41,36 @@ impl Waypoint {
         Ok(())
     }
 
-    /// The curve comes within the acceptance radius.
-    pub fn passed_by(&self, curve: &QuadBezier) -> bool {
-        closest_approach(curve, self.position).0 <= self.radius
+    /// Where `segment` passes it, as waypoint `index` of its route; `None`
+    /// when it stays farther than the acceptance radius.
+    pub fn passed_by(&self, segment: &Segment, index: usize) -> Option<WaypointPass> {
+        let (distance, u) = closest_approach(&segment.curve, self.position);
+        (distance <= self.radius).then_some(WaypointPass {
+            index,
+            time: segment.start_time + u * segment.duration,
+            distance,
+        })
     }
+
+    /// Near enough, `distance_to_go` along the guide, for a window's planned
+    /// segments to pass it: within three quarters of their longest reach.
+    pub fn within_reach(&self, config: &PlannerConfig, distance_to_go: f64) -> bool {
+        let reach = 0.75 * config.segments_per_window as f64 * config.limits.max_length;
+        distance_to_go - self.radius <= reach
+    }
+}
+
+/// The length of the polyline from `start` through `points`, m: a route's
+/// straight-line length, which a step budget is sized by.
+pub fn route_length(start: Vec2, points: impl Iterator<Item = Vec2>) -> f64 {
+    let mut from = start;
+    points
+        .map(|p| {
+            let leg = (p - from).norm();
+            from = p;
+            leg
+        })
+        .sum()
 }
 
 /// Where a mission passed one of its waypoints.

@@ -91,11 +91,6 @@ class LocalScenario:
         return vertices
 
 
-def is_geographic(doc: Mapping[str, Any]) -> bool:
-    """The document names an origin, or uses a geographic form that needs one."""
-    return "origin" in doc or any(k in doc for k in GEO_FIELDS) or is_geojson(doc.get("no_fly_zones"))
-
-
 def localise(doc: Mapping[str, Any]) -> LocalScenario:
     """The planner's local document for ``doc``; a document without ``origin`` is returned as is
     (GeoJSON zones and {lat, lon} positions then raise :class:`GeoInputError`, naming the field)."""

@@ -8,7 +8,8 @@ and a list of warnings for what it did not carry over, so nothing is dropped sil
 
 - The start is the planned home position (WPL: row 0), or a TAKEOFF item's position when it
   names one.
-- NAV_WAYPOINT items become ``waypoints``, their param 2 the acceptance radius (5 m when 0).
+- NAV_WAYPOINT items become ``waypoints``, their param 2 the acceptance radius (the planner's
+  default, 5 m, when 0).
   LOITER and SPLINE waypoints become plain waypoints too, with a warning: the planner flies
   through them.
 - The goal is a LAND item's position, or the home position after a RETURN_TO_LAUNCH, or else the
@@ -47,8 +48,14 @@ from uavplan.airspace.frame import GeoFrame, GeoInputError
 FENCE_RING_M = 500.0
 #: Sides of the polygon inscribed in an inclusion circle.
 FENCE_CIRCLE_SIDES = 64
-#: The acceptance radius of a waypoint whose file names none, m.
-DEFAULT_ACCEPTANCE_M = 5.0
+
+
+def _default_radius() -> float:
+    """The planner's acceptance radius for a waypoint that names none, m."""
+    from uavplan import defaults
+
+    radius: float = defaults()["waypoint_radius"]
+    return radius
 
 
 @dataclass
@@ -205,7 +212,7 @@ def _scenario(home: GeoFrame, items: list[_Item]) -> tuple[dict[str, Any], list[
             if item.command != mav.MAV_CMD_NAV_WAYPOINT:
                 warnings.append(f"{item.where}: MAV_CMD {item.command} flown through as a plain waypoint")
             radius = item.params[1] if item.command == mav.MAV_CMD_NAV_WAYPOINT else None
-            waypoints.append({"position": point, "radius": radius or DEFAULT_ACCEPTANCE_M})
+            waypoints.append({"position": point, "radius": radius or _default_radius()})
         elif item.command == mav.MAV_CMD_NAV_LAND:
             goal = point or goal
         elif item.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -323,7 +330,7 @@ def from_geojson(doc: Mapping[str, Any]) -> Imported:
             elif role == "goal":
                 goal = point
             elif role == "waypoint":
-                waypoints.append({"position": point, "radius": props.get("radius", DEFAULT_ACCEPTANCE_M)})
+                waypoints.append({"position": point, "radius": props.get("radius", _default_radius())})
             else:
                 warnings.append(f"{where}: a Point without role start, waypoint or goal, skipped")
         elif kind in ("Polygon", "MultiPolygon"):

@@ -139,7 +139,8 @@ class NoFlyZone(Strict):
 class Waypoint(Strict):
     position: Point = Field(description="[x, y], metres: a via point passed before the goal")
     radius: PositiveLength = Field(
-        default=5.0, description="acceptance radius, m: passed when the flown path comes this close"
+        default=DEFAULTS["waypoint_radius"],
+        description="acceptance radius, m: passed when the flown path comes this close",
     )
 
 

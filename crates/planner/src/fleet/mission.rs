@@ -12,7 +12,7 @@ use crate::horizon::{PlannerConfig, Segment, State};
 use crate::keepout::Flight;
 use crate::mission::{Committed, Mission, MissionMetrics, Route, StuckDetector, StuckSettings};
 use crate::obstacles::ObstacleField;
-use crate::waypoint::{closest_approach, Waypoint, WaypointPass};
+use crate::waypoint::{route_length, Waypoint, WaypointPass};
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -222,9 +222,7 @@ impl Flying {
         let Some(w) = a.waypoints.get(k).copied() else {
             return (a.goal, None);
         };
-        let limits = &a.config.limits;
-        let reach = 0.75 * a.config.segments_per_window as f64 * limits.max_length;
-        let near = self.route.distance_to_go(self.state.position) - w.radius <= reach;
+        let near = w.within_reach(&a.config, self.route.distance_to_go(self.state.position));
         let next = a.route_point(k + 1).unwrap_or(a.goal);
         let pass = near.then_some((w, next, k + 1 < a.waypoints.len()));
         (w.position, Some(RouteLeg { pass }))
@@ -233,16 +231,12 @@ impl Flying {
     /// Records the waypoints `segment` passes; on each, the route leads to
     /// the next point and progress is judged afresh.
     fn pass_waypoints(&mut self, a: &FleetAircraft, segment: &Segment, cx: &RouteContext) {
-        while let Some(w) = a.waypoints.get(self.passes.len()).copied() {
-            let (distance, u) = closest_approach(&segment.curve, w.position);
-            if distance > w.radius {
-                break;
-            }
-            self.passes.push(WaypointPass {
-                index: self.passes.len(),
-                time: segment.start_time + u * (segment.end_time() - segment.start_time),
-                distance,
-            });
+        while let Some(pass) = a
+            .waypoints
+            .get(self.passes.len())
+            .and_then(|w| w.passed_by(segment, self.passes.len()))
+        {
+            self.passes.push(pass);
             let goal = a.route_point(self.passes.len()).unwrap_or(a.goal);
             self.route = FleetRoute::new(
                 goal,
@@ -378,17 +372,8 @@ fn step_budget(mission: &FleetMission) -> usize {
             .aircraft
             .iter()
             .map(|a| {
-                // Along its route: start, each waypoint, goal.
-                let mut from = a.start;
-                let length: f64 = (0..=a.waypoints.len())
-                    .filter_map(|k| a.route_point(k))
-                    .map(|p| {
-                        let leg = (p - from).norm();
-                        from = p;
-                        leg
-                    })
-                    .sum();
-                length / a.config.limits.min_length
+                let route = (0..=a.waypoints.len()).filter_map(|k| a.route_point(k));
+                route_length(a.start, route) / a.config.limits.min_length
             })
             .fold(0.0, f64::max);
         (4.0 * longest).ceil() as usize + 40 + mission.aircraft.len()

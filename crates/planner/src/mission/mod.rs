@@ -233,16 +233,7 @@ impl Mission {
     /// and 40 more.
     pub fn step_budget(&self) -> usize {
         self.max_steps.unwrap_or_else(|| {
-            // Along the route: start, each waypoint, goal.
-            let mut from = self.start;
-            let d: f64 = self
-                .route()
-                .map(|p| {
-                    let leg = (p - from).norm();
-                    from = p;
-                    leg
-                })
-                .sum();
+            let d = crate::waypoint::route_length(self.start, self.route());
             (4.0 * d / self.config.limits.min_length).ceil() as usize + 40
         })
     }

@@ -12,7 +12,7 @@ use crate::horizon::{
     plan_window_accounted, Leg, Segment, State, WindowFailure, WindowPlan, WindowRequest,
 };
 use crate::scp::ScpStats;
-use crate::waypoint::{closest_approach, Waypoint, WaypointPass};
+use crate::waypoint::{Waypoint, WaypointPass};
 use crate::PlanError;
 use std::time::Instant;
 
@@ -100,9 +100,8 @@ pub(super) struct MissionRun<'m> {
     previous: Option<Committed>,
     /// Windows to treat as failed (fault injection).
     fails: &'m dyn Fn(usize) -> bool,
-    /// Waypoints passed so far; the next one to pass is `waypoints[passed]`.
-    passed: usize,
-    /// Where each was passed.
+    /// The waypoints passed so far, and where; the next one to pass is
+    /// `waypoints[passes.len()]`.
     passes: Vec<WaypointPass>,
 }
 
@@ -127,7 +126,6 @@ impl<'m> MissionRun<'m> {
             windows: Vec::new(),
             previous: None,
             fails,
-            passed: 0,
             passes: Vec::new(),
         }
     }
@@ -205,16 +203,19 @@ impl<'m> MissionRun<'m> {
                 via: None,
                 goal_is_waypoint: true,
             });
-            if self.within_reach(w) {
+            if w.within_reach(
+                &mission.config,
+                self.memory.distance_to_go(self.state.position),
+            ) {
                 // Pass it on the way to the point after it; if no plan
                 // does, head for it as before and try again next window.
-                let after = self.mission.route().nth(self.passed + 1);
+                let after = self.mission.route().nth(self.passes.len() + 1);
                 let passing = WindowRequest {
                     goal: after.unwrap_or(mission.goal),
                     guide: self.memory.ahead_guide.as_ref(),
                     leg: Some(Leg {
                         via: Some(w),
-                        goal_is_waypoint: self.passed + 1 < mission.waypoints.len(),
+                        goal_is_waypoint: self.passes.len() + 1 < mission.waypoints.len(),
                     }),
                     ..req
                 };
@@ -255,22 +256,13 @@ impl<'m> MissionRun<'m> {
 
     /// The next waypoint to pass, if any is left.
     fn next_waypoint(&self) -> Option<Waypoint> {
-        self.mission.waypoints.get(self.passed).copied()
-    }
-
-    /// The waypoint is near enough for the window's planned segments to
-    /// pass it: within three quarters of their longest reach, along the
-    /// guide.
-    fn within_reach(&self, w: Waypoint) -> bool {
-        let config = &self.mission.config;
-        let reach = 0.75 * config.segments_per_window as f64 * config.limits.max_length;
-        self.memory.distance_to_go(self.state.position) - w.radius <= reach
+        self.mission.waypoints.get(self.passes.len()).copied()
     }
 
     /// Every waypoint has been passed: arriving at the goal ends the
     /// mission.
     fn route_done(&self) -> bool {
-        self.passed == self.mission.waypoints.len()
+        self.passes.len() == self.mission.waypoints.len()
     }
 
     /// A window told to fail: no plan, only the commitment to fly on.
@@ -395,18 +387,12 @@ impl<'m> MissionRun<'m> {
 
     /// Flies `segment`: the aircraft is at its end, at its end velocity.
     fn fly(&mut self, segment: Segment) {
-        while let Some(w) = self.next_waypoint() {
-            let (distance, u) = closest_approach(&segment.curve, w.position);
-            if distance > w.radius {
-                break;
-            }
-            self.passes.push(WaypointPass {
-                index: self.passed,
-                time: segment.start_time + u * (segment.end_time() - segment.start_time),
-                distance,
-            });
-            self.passed += 1;
-            let mut ahead = self.mission.route().skip(self.passed);
+        while let Some(pass) = self
+            .next_waypoint()
+            .and_then(|w| w.passed_by(&segment, self.passes.len()))
+        {
+            self.passes.push(pass);
+            let mut ahead = self.mission.route().skip(self.passes.len());
             let goal = ahead.next().unwrap_or(self.mission.goal);
             self.memory.next_leg(goal, ahead.next());
             self.stuck
