@@ -62,6 +62,8 @@ fn window(c: &mut Criterion) {
                             warm_start: Some(&flown.segments[4..7]),
                             deadline: None,
                             leg: None,
+                            solves_left: None,
+                            resume_after: 0,
                         };
                         black_box(plan_window(&req).map(|p| p.segments.len()))
                     },

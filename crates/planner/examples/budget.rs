@@ -82,6 +82,8 @@ fn window(mission: &Mission, budget_ms: u64) {
         warm_start: None,
         deadline: Some(began + Duration::from_millis(budget_ms)),
         leg: None,
+        solves_left: None,
+        resume_after: 0,
     };
     let plan = plan_window(&req);
     let took = began.elapsed().as_secs_f64() * 1e3;

@@ -53,6 +53,7 @@ fn main() {
         let (mut violations, mut flew_on, mut held, mut windows_all) = (0, 0, 0, 0);
         let (mut starts, mut solves) = (0usize, 0usize);
         let mut window_ms = Vec::new();
+        let mut solves_per_window = Vec::new();
         let mut objective_sum = 0.0;
         for (field, sc) in scenarios.iter().enumerate() {
             let mission = configured(sc, objective);
@@ -102,6 +103,7 @@ fn main() {
                 starts += w.starts_tried;
                 solves += w.stats.solves;
                 window_ms.push(w.wall_time_ms);
+                solves_per_window.push(w.stats.solves);
                 match w.outcome {
                     WindowOutcome::FlewPreviousPlan => flew_on += 1,
                     WindowOutcome::Held => held += 1,
@@ -111,6 +113,35 @@ fn main() {
         }
         window_ms.sort_by(f64::total_cmp);
         let q = |p: f64| window_ms[((window_ms.len() - 1) as f64 * p) as usize];
+        println!(
+            "  window ms p50 {:.3} p90 {:.3} p99 {:.2} p99.9 {:.2} max {:.2} | solves {}",
+            q(0.5),
+            q(0.9),
+            q(0.99),
+            q(0.999),
+            window_ms[window_ms.len() - 1],
+            histogram(&solves_per_window)
+        );
+        if std::env::var("SAFETY_JSON").is_ok() {
+            let record = serde_json::json!({
+                "set": set,
+                "objective": objective,
+                "solve_budget": configured(&scenarios[0], objective).config.solve_budget,
+                "missions": scenarios.len(),
+                "statuses": tally,
+                "violations": violations,
+                "windows": windows_all,
+                "flew_on": flew_on,
+                "held": held,
+                "window_ms": {
+                    "p50": q(0.5), "p90": q(0.9), "p99": q(0.99), "p999": q(0.999),
+                    "max": window_ms[window_ms.len() - 1],
+                },
+                "solves": solves_per_window,
+                "objective_sum_arrived": objective_sum,
+            });
+            println!("JSON {record}");
+        }
         let reached = tally.get("ReachedGoal").copied().unwrap_or(0).max(1);
         println!(
             "{set} {objective:?}: {tally:?} violations {violations} | windows {windows_all}, flew on {flew_on}, held {held}, starts/window {:.2}, solves/window {:.1} | window p50 {:.2} ms p99 {:.1} ms | mean objective (arrived) {:.2}",
@@ -124,6 +155,22 @@ fn main() {
     if std::env::var("SAFETY_FK").is_ok() {
         full_knowledge(&scenarios, &receding_arrived, only);
     }
+}
+
+/// Windows by solve count, in doubling buckets: "1:n 2:n 3-4:n …".
+fn histogram(solves: &[usize]) -> String {
+    let mut buckets = std::collections::BTreeMap::<usize, usize>::new();
+    for &n in solves {
+        *buckets.entry(n.max(1).next_power_of_two()).or_default() += 1;
+    }
+    buckets
+        .iter()
+        .map(|(hi, n)| match hi {
+            1 | 2 => format!("{hi}:{n}"),
+            _ => format!("{}-{hi}:{n}", hi / 2 + 1),
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// `sc`'s mission for `objective`, with the environment's overrides.
@@ -142,6 +189,9 @@ fn configured(sc: &Scenario, objective: Objective) -> Mission {
     }
     if let Some(t) = env("SAFETY_TAIL") {
         mission.config.viability_tail = t as usize;
+    }
+    if let Some(b) = env("SAFETY_BUDGET") {
+        mission.config.solve_budget = b as usize;
     }
     mission
 }

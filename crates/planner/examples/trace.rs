@@ -53,7 +53,7 @@ fn main() {
     }
     for (w, seg) in r.windows.iter().zip(&r.segments) {
         println!(
-            "win {:>2} ({:.1},{:.1}) {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms len {:.3} win {:?} hold {:?}",
+            "win {:>2} ({:.1},{:.1}) {:?} starts {}/{} iters {} solves {} rows {} {:.2}ms (clarabel {:.2}ms, ipm {}) len {:.3} win {:?} hold {:?}",
             w.index,
             seg.curve.p[0].x,
             seg.curve.p[0].y,
@@ -64,6 +64,8 @@ fn main() {
             w.stats.solves,
             w.stats.max_rows,
             w.wall_time_ms,
+            w.stats.solver_ms,
+            w.stats.ipm_iterations,
             seg.length(),
             w.winning_start,
             w.room_to_hold

@@ -35,6 +35,8 @@ fn main() {
             warm_start: None,
             deadline: None,
             leg: None,
+            solves_left: None,
+            resume_after: 0,
         };
         let plan = plan_window(&req).expect("a plan");
         let starts: Vec<String> = plan

@@ -179,6 +179,10 @@ pub struct WindowRequestDoc {
     /// How long a backup must stay clear of the known moving obstacles, s
     /// (bounds: `bounds::HOLD_HORIZON`); at least one lap is checked.
     pub hold_horizon: f64,
+    /// The most convex subproblems the window solves (bounds:
+    /// `bounds::SOLVE_BUDGET`) when it has a `warm_start_backup` to fall
+    /// back on; then it answers with the best plan found, or `continue`.
+    pub solve_budget: usize,
     /// The previous answer's look-ahead segments: the guess the window
     /// starts from. Send `segments[1:backup_follows]` (no tail) when the
     /// answer had a backup, so that with `warm_start_backup` they form the
@@ -218,6 +222,7 @@ impl Default for WindowRequestDoc {
             viability_tail: c.viability_tail,
             backup: c.backup,
             hold_horizon: c.hold_horizon,
+            solve_budget: c.solve_budget,
             warm_start: None,
             warm_start_backup: None,
             time_budget_ms: None,
@@ -265,6 +270,8 @@ pub struct WindowStatsDoc {
     pub solve_time_ms: f64,
     /// The part of `solve_time_ms` spent inside Clarabel, ms.
     pub solver_time_ms: f64,
+    /// The window's `solve_budget` ran out before every start was tried.
+    pub solve_budget_spent: bool,
 }
 
 /// How a window that returned a plan ended its search.
@@ -364,6 +371,7 @@ impl WindowResponseDoc {
                 obstacles_in_view: plan.obstacles_in_view,
                 solve_time_ms: plan.wall_time_ms,
                 solver_time_ms: plan.stats.solver_ms,
+                solve_budget_spent: plan.solve_budget_spent,
             },
             starts: plan
                 .starts
@@ -414,6 +422,7 @@ pub(crate) fn window_config(doc: &WindowRequestDoc) -> PlannerConfig {
         viability_tail: doc.viability_tail,
         backup: doc.backup,
         hold_horizon: doc.hold_horizon,
+        solve_budget: doc.solve_budget,
         ..PlannerConfig::default()
     }
 }
@@ -476,9 +485,19 @@ pub fn run_window(
         warm_start: doc.warm_start.as_ref().map(|_| &warm[..]),
         deadline: deadline(doc.time_budget_ms)?,
         leg: None,
+        // The previous backup is what a window cut short falls back on.
+        solves_left: (!warm_backup.is_empty()).then_some(config.solve_budget),
+        resume_after: 0,
     };
     match plan_window_accounted(&req) {
         Ok(plan) => Ok(WindowResponseDoc::from_plan(&plan)),
+        // Bad input is refused, never answered by flying on.
+        Err(
+            failure @ WindowFailure {
+                error: PlanError::InvalidInput { .. },
+                ..
+            },
+        ) => Err(failure.error),
         Err(failure) => {
             let committed = [&warm[..], &warm_backup[..]].concat();
             continue_answer(&req, &committed, &failure).ok_or(failure.error)
@@ -552,6 +571,7 @@ fn continue_answer(
             obstacles_in_view: failure.obstacles_in_view,
             solve_time_ms: 0.0,
             solver_time_ms: failure.stats.solver_ms,
+            solve_budget_spent: failure.resume_after.is_some(),
         },
         starts: Vec::new(),
         guidance: config.guidance,
@@ -763,6 +783,8 @@ pub struct DefaultsDoc {
     pub backup: bool,
     /// What `hold_horizon` is when omitted, s.
     pub hold_horizon: f64,
+    /// What `solve_budget` is when omitted.
+    pub solve_budget: usize,
     /// V_opt, the airspeed minimising D/η for the default aircraft, m/s.
     pub optimal_speed: f64,
     /// (D/η)_opt at `optimal_speed`, J/m: what the energy objective charges
@@ -802,6 +824,7 @@ pub fn defaults() -> DefaultsDoc {
         max_viability_tail: crate::horizon::MAX_VIABILITY_TAIL,
         backup: c.backup,
         hold_horizon: c.hold_horizon,
+        solve_budget: c.solve_budget,
         optimal_speed: speed,
         optimal_energy_per_metre: e,
         separation: crate::fleet::DEFAULT_SEPARATION,

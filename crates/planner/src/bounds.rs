@@ -112,9 +112,12 @@ pub const SAFETY_MARGIN: Bound = Bound::non_negative("safety_margin");
 /// How long a backup must stay clear of the known moving obstacles, s;
 /// bounded because every lap in it is checked.
 pub const HOLD_HORIZON: Bound = Bound::positive("hold_horizon").with_max(120.0);
+/// Convex subproblems one window may solve: at least one, and few enough
+/// that a window's work stays bounded whatever the caller asks.
+pub const SOLVE_BUDGET: Bound = Bound::count("solve_budget", 1, 10_000);
 
 /// Every bound, as `defaults()` reports them.
-pub const ALL: [Bound; 14] = [
+pub const ALL: [Bound; 15] = [
     SEGMENT_TIME,
     MIN_LENGTH,
     MAX_LENGTH,
@@ -129,6 +132,7 @@ pub const ALL: [Bound; 14] = [
     FIELD_OF_VIEW,
     SAFETY_MARGIN,
     HOLD_HORIZON,
+    SOLVE_BUDGET,
 ];
 
 #[cfg(test)]

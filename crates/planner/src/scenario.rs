@@ -181,6 +181,9 @@ pub struct Scenario {
     /// How long a backup must stay clear of the known moving obstacles, s
     /// (bounds: `bounds::HOLD_HORIZON`).
     pub hold_horizon: f64,
+    /// The most convex subproblems a window solves when it has a plan to
+    /// fly on (bounds: `bounds::SOLVE_BUDGET`); the first window has none.
+    pub solve_budget: usize,
     /// Windows before the mission gives up (`step_budget_exhausted`); `None`
     /// picks a bound from the straight-line distance.
     pub max_steps: Option<usize>,
@@ -211,6 +214,7 @@ impl Default for Scenario {
             viability_tail: config.viability_tail,
             backup: config.backup,
             hold_horizon: config.hold_horizon,
+            solve_budget: config.solve_budget,
             max_steps: None,
         }
     }
@@ -343,6 +347,7 @@ impl Scenario {
             viability_tail: self.viability_tail,
             backup: self.backup,
             hold_horizon: self.hold_horizon,
+            solve_budget: self.solve_budget,
             ..PlannerConfig::default()
         }
     }

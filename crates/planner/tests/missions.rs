@@ -37,6 +37,8 @@ fn window_to_the_goal<'a>(
         warm_start: None,
         deadline: None,
         leg: None,
+        solves_left: None,
+        resume_after: 0,
     }
 }
 
@@ -425,6 +427,8 @@ fn a_walled_in_start_is_reported_infeasible_not_flown() {
         warm_start: None,
         deadline: None,
         leg: None,
+        solves_left: None,
+        resume_after: 0,
     };
     assert!(matches!(
         plan_window(&req),
@@ -500,6 +504,8 @@ proptest! {
             warm_start: None,
             deadline: None,
             leg: None,
+            solves_left: None,
+            resume_after: 0,
         };
         match plan_window(&req) {
             Ok(plan) => {
@@ -684,4 +690,57 @@ fn what_a_window_commits_to_lies_inside_what_it_has_sensed_even_with_a_short_sen
         }
     }
     assert!(planned >= 2, "open space leaves room for backed plans");
+}
+
+#[test]
+fn a_window_with_a_plan_to_fly_on_stops_at_its_solve_budget_and_one_without_does_not() {
+    // Every window after the first has a commitment to fly on, so its
+    // budget binds; the first has none and is bounded by its deadline alone.
+    let s = Scenario::paper_random(8);
+    let mut mission = s.mission();
+    mission.config.solve_budget = 2;
+    let result = plan_mission(&mission, None).expect("valid");
+    assert_flown_and_left_safe(&result, &s);
+    assert_ne!(
+        result.status,
+        MissionStatus::NoSafePlan,
+        "{:?}",
+        result.reason
+    );
+    let first = result.windows[0].stats.solves;
+    assert!(first > 2, "the first window took {first} solves");
+    for w in &result.windows[1..] {
+        assert!(
+            w.stats.solves <= 2,
+            "window {}: {} solves",
+            w.index,
+            w.stats.solves
+        );
+    }
+}
+
+#[test]
+fn a_window_that_spends_its_solve_budget_says_so_and_the_mission_flies_on() {
+    let s = Scenario::paper_random(8);
+    let mut mission = s.mission();
+    mission.config.solve_budget = 1;
+    let result = plan_mission(&mission, None).expect("valid");
+    assert_flown_and_left_safe(&result, &s);
+    let cut_short: Vec<_> = result
+        .windows
+        .iter()
+        .filter(|w| w.outcome != planner::mission::WindowOutcome::Planned)
+        .collect();
+    assert!(
+        !cut_short.is_empty(),
+        "one solve a window leaves some without a plan"
+    );
+    for w in cut_short {
+        let reason = w.reason.as_deref().unwrap_or_default();
+        assert!(
+            reason.contains("solve budget of 1"),
+            "window {}: {reason}",
+            w.index
+        );
+    }
 }

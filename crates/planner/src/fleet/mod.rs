@@ -295,6 +295,9 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             via: None,
             goal_is_waypoint: true,
         }),
+        // A commitment to fly on bounds the window's work.
+        solves_left: m.previous.as_ref().map(|_| m.config.solve_budget),
+        resume_after: 0,
     };
     let passing = m
         .route
@@ -318,10 +321,17 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             reason: "failure injected".into(),
         })
     } else {
-        // Passing the waypoint first; without a plan that does, heading for it.
-        passing
-            .and_then(|p| plan_window_accounted(&p).ok())
-            .map_or_else(|| plan_window_accounted(&req).map_err(|f| f.error), Ok)
+        // Passing the waypoint first; without a plan that does, heading for
+        // it with what is left of the solve budget.
+        let heading = |spent: usize| WindowRequest {
+            solves_left: req.solves_left.map(|left| left.saturating_sub(spent)),
+            ..req
+        };
+        match passing.as_ref().map(plan_window_accounted) {
+            Some(Ok(plan)) => Ok(plan),
+            Some(Err(f)) => plan_window_accounted(&heading(f.stats.solves)).map_err(|f| f.error),
+            None => plan_window_accounted(&req).map_err(|f| f.error),
+        }
     };
     let wall_time_ms = || began.elapsed().as_secs_f64() * 1e3;
     let step = |outcome, commitment, error| MemberStep {

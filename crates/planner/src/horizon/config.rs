@@ -49,6 +49,13 @@ pub struct PlannerConfig {
     /// moving obstacle, s; at least one lap of the holding pattern is always
     /// checked. Static obstacles are cleared for every lap, forever.
     pub hold_horizon: f64,
+    /// The most convex subproblems a window solves, over all its starts.
+    /// When they run out the window answers with the best verified plan it
+    /// has, or with none: a mission then flies on along its commitment,
+    /// whose verified backup leaves the aircraft safe while later windows
+    /// look on. This bounds a window's work by a count, the same on every
+    /// machine, where the deadline bounds it by the clock.
+    pub solve_budget: usize,
     /// Iteration cap, trust region, margins and stopping rules of each
     /// window's SCP.
     pub scp: ScpSettings,
@@ -69,6 +76,7 @@ impl Default for PlannerConfig {
             viability_tail: 0,
             backup: true,
             hold_horizon: 10.0,
+            solve_budget: DEFAULT_SOLVE_BUDGET,
             scp: ScpSettings::default(),
         }
     }
@@ -87,6 +95,9 @@ pub enum StartPolicy {
     /// measure both).
     FirstFeasible,
 }
+
+/// What `PlannerConfig::solve_budget` is by default.
+pub const DEFAULT_SOLVE_BUDGET: usize = 40;
 
 /// Maximum number of segments a window may plan.
 pub const MAX_SEGMENTS_PER_WINDOW: usize = 8;
@@ -139,6 +150,7 @@ impl PlannerConfig {
         }
         require_finite("safety_margin", self.safety_margin)?;
         crate::bounds::HOLD_HORIZON.check(self.hold_horizon)?;
+        crate::bounds::SOLVE_BUDGET.check_count(self.solve_budget)?;
         if self.backup
             && crate::backup::Patterns::new(&self.limits)
                 .smallest()

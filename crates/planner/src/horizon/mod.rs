@@ -163,6 +163,9 @@ pub struct WindowPlan {
     pub obstacles_in_view: usize,
     /// The time budget ran out before every start was tried.
     pub deadline_reached: bool,
+    /// The solve budget (`PlannerConfig::solve_budget`) ran out before
+    /// every start was tried.
+    pub solve_budget_spent: bool,
     /// The cost-to-go this window used: the requested guidance, or `Paper`
     /// when the guide could not be built in time (see `warnings`).
     pub guidance: Guidance,
@@ -202,6 +205,22 @@ pub struct WindowRequest<'a> {
     /// Where the window stands on a waypoint route; `None` when the goal
     /// is the mission's own.
     pub leg: Option<Leg>,
+    /// With a verified commitment to fall back on, the most convex
+    /// subproblems this window may solve: normally
+    /// `PlannerConfig::solve_budget`, less what an earlier attempt at the
+    /// same step spent. When they run out it answers with the best plan it
+    /// has, or none, and the caller flies on along its commitment. `None`
+    /// when there is nothing to fall back on (a mission's first window):
+    /// answering early without a plan would leave the aircraft without a
+    /// safe command, so only the deadline bounds it.
+    pub solves_left: Option<usize>,
+    /// How far the search of the window before got, when its solve budget
+    /// ran out before any start gave a plan (`WindowFailure::resume_after`):
+    /// this window tries its warm start and the guide's guess as always,
+    /// then carries the rescue on past that many of the other starts (the
+    /// fan's included) rather than trying again the ones that just failed
+    /// from nearly the same state. 0 searches as usual.
+    pub resume_after: usize,
 }
 
 /// Where a window of a waypoint route stands toward its next waypoint
@@ -236,6 +255,10 @@ pub struct WindowFailure {
     pub starts_tried: usize,
     /// Obstacles within the field of view; 0 when the input was refused.
     pub obstacles_in_view: usize,
+    /// When the solve budget ran out before every start was tried, where
+    /// the next window should carry the rescue on
+    /// (`WindowRequest::resume_after`); `None` when it did not.
+    pub resume_after: Option<usize>,
 }
 
 impl From<PlanError> for WindowFailure {
@@ -245,11 +268,14 @@ impl From<PlanError> for WindowFailure {
             stats: ScpStats::default(),
             starts_tried: 0,
             obstacles_in_view: 0,
+            resume_after: None,
         }
     }
 }
 
 /// `plan_window`, keeping the effort of a failed search.
+// One failure per window, moved once to its caller: boxing it buys nothing.
+#[allow(clippy::result_large_err)]
 pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFailure> {
     let began = Instant::now();
     validate(req)?;
@@ -257,13 +283,20 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
     let mut warnings: Vec<String> = sight.warning.take().into_iter().collect();
     let base = base_problem(req, &sight);
     let backup = backup_spec(req, &sight);
-    let mut search = Search::new(req.deadline, req.config.limits.loiter_radius(), backup);
+    let mut search = Search::new(
+        req.deadline,
+        req.solves_left.unwrap_or(usize::MAX),
+        req.config.limits.loiter_radius(),
+        backup,
+    );
     // A waypoint still out of reach is headed for, never landed on.
     if !req.leg.is_some_and(|l| l.goal_is_waypoint) {
         arrive(req, &base, &mut search);
     }
+    let arrivals = search.reports.len();
     recede(req, &base, &mut search, &mut warnings);
-    choose(req, &sight, search, warnings, began)
+    let resume_after = carried_on(req, &search, arrivals);
+    choose(req, &sight, search, warnings, began, resume_after)
 }
 
 /// Checks the request before any work; the error names the first input out
@@ -418,7 +451,7 @@ fn recede(
     search: &mut Search,
     warnings: &mut Vec<String>,
 ) {
-    if search.settled() || search.deadline_reached {
+    if search.settled() || search.out_of_work() {
         return;
     }
     let config = req.config;
@@ -435,7 +468,7 @@ fn recede(
         tails.push(0);
     }
     for tail in tails {
-        if search.best.is_some() || search.deadline_reached {
+        if search.best.is_some() || search.out_of_work() {
             break;
         }
         let problem = WindowProblem {
@@ -443,11 +476,15 @@ fn recede(
             ..base.clone()
         };
         let starts = guesses::receding(&problem, config, req.warm_start);
-        search.solve(&problem, starts, lazy, config.room_to_hold);
-        // The fan is a rescue for feasibility only: sought for room to
-        // hold as well, its wide guesses buy safe ends with long detours.
-        if search.best.is_none() && !search.deadline_reached {
-            rescue(problem, config, search);
+        if req.resume_after > 0 {
+            resume(problem, config, search, starts, req.resume_after);
+        } else {
+            search.solve(&problem, starts, lazy, config.room_to_hold);
+            // The fan is a rescue for feasibility only: sought for room to
+            // hold as well, its wide guesses buy safe ends with long detours.
+            if search.best.is_none() && !search.out_of_work() {
+                rescue(problem, config, search);
+            }
         }
         if tail < base.tail && search.best.is_some() {
             warnings.push(format!(
@@ -458,44 +495,124 @@ fn recede(
     }
 }
 
-/// Solves `problem` from the fan of rescue starts.
-fn rescue(problem: WindowProblem, config: &PlannerConfig, search: &mut Search) {
-    // Many extra starts, each given fewer iterations: a rescue
-    // that needs more is rarely found by a fan guess anyway.
-    let fan = WindowProblem {
+/// `problem` as the fan of rescue starts solves it: many extra starts,
+/// each given fewer iterations, since a rescue that needs more is rarely
+/// found by a fan guess anyway.
+fn fan_problem<'s>(problem: &WindowProblem<'s>) -> WindowProblem<'s> {
+    WindowProblem {
         settings: ScpSettings {
             max_iterations: problem.settings.max_iterations.min(12),
             ..problem.settings
         },
-        ..problem
-    };
+        ..problem.clone()
+    }
+}
+
+/// Solves `problem` from the fan of rescue starts.
+fn rescue(problem: WindowProblem, config: &PlannerConfig, search: &mut Search) {
+    let fan = fan_problem(&problem);
     let starts = guesses::fan_guesses(&fan, config);
     search.solve(&fan, starts, true, config.room_to_hold);
 }
 
+/// The warm start and the guide's guess lead every window's receding
+/// search; the rescue carried on across windows cycles through the rest.
+fn leads(kind: &StartKind) -> bool {
+    matches!(kind, StartKind::Previous | StartKind::Guide)
+}
+
+/// The receding search of a window carrying on the rescue of the one
+/// before (`WindowRequest::resume_after`): the leading starts first, then
+/// the other regular starts and the fan as one cycle, from `resume_after`
+/// on and round, stopping at the first plan.
+fn resume(
+    problem: WindowProblem,
+    config: &PlannerConfig,
+    search: &mut Search,
+    starts: Vec<(StartKind, Vec<f64>)>,
+    resume_after: usize,
+) {
+    let fan = fan_problem(&problem);
+    let (lead, rest): (Vec<_>, Vec<_>) = starts.into_iter().partition(|(k, _)| leads(k));
+    search.solve(&problem, lead, true, config.room_to_hold);
+    let cycle = resumed_cycle(rest, guesses::fan_guesses(&fan, config), resume_after);
+    // Consecutive starts of one kind are solved together, each kind with
+    // its own settings.
+    let mut at = 0;
+    while at < cycle.len() && search.best.is_none() && !search.out_of_work() {
+        let is_fan = cycle[at].0;
+        let end = (at..cycle.len())
+            .find(|&j| cycle[j].0 != is_fan)
+            .unwrap_or(cycle.len());
+        let group = cycle[at..end].iter().map(|(_, g)| g.clone()).collect();
+        search.solve(
+            if is_fan { &fan } else { &problem },
+            group,
+            true,
+            config.room_to_hold,
+        );
+        at = end;
+    }
+}
+
+/// The cycle a carried-on rescue goes through: the regular starts after the
+/// leading ones, then the fan's (tagged `true`), begun `resume_after` in
+/// and wrapped round, so that every guess is tried again in time.
+fn resumed_cycle<G>(rest: Vec<G>, fan: Vec<G>, resume_after: usize) -> Vec<(bool, G)> {
+    let mut cycle: Vec<(bool, G)> = rest
+        .into_iter()
+        .map(|g| (false, g))
+        .chain(fan.into_iter().map(|g| (true, g)))
+        .collect();
+    let len = cycle.len().max(1);
+    cycle.rotate_left(resume_after % len);
+    cycle
+}
+
+/// Where the next window should carry the rescue on, should this one end
+/// without a plan: past the receding starts it tried beyond the leading
+/// ones (`reports` after the arrivals' `arrivals`), counted from where it
+/// began.
+fn carried_on(req: &WindowRequest, search: &Search, arrivals: usize) -> usize {
+    let tried = search.reports[arrivals..]
+        .iter()
+        .filter(|r| !leads(&r.kind))
+        .count();
+    req.resume_after + tried
+}
+
 /// The choose phase: the best feasible plan the search found, as segments
 /// to fly, or the failure with the work it spent.
+#[allow(clippy::result_large_err)] // as `plan_window_accounted`'s
 fn choose(
     req: &WindowRequest,
     sight: &Sight,
     search: Search,
     warnings: Vec<String>,
     began: Instant,
+    resume_after: usize,
 ) -> Result<WindowPlan, WindowFailure> {
     let Search {
         best,
         reports,
         stats,
         deadline_reached,
+        budget_spent,
         ..
     } = search;
     let Some(best) = best else {
-        return Err(failure(
-            deadline_reached,
-            reports.len(),
-            stats,
-            sight.view.len(),
-        ));
+        let why = if deadline_reached {
+            Unfinished::Deadline
+        } else if budget_spent {
+            Unfinished::SolveBudget(req.solves_left.unwrap_or(usize::MAX))
+        } else {
+            Unfinished::Finished
+        };
+        let mut failed = failure(why, reports.len(), stats, sight.view.len());
+        if let Unfinished::SolveBudget(_) = why {
+            failed.resume_after = Some(resume_after);
+        }
+        return Err(failed);
     };
     let mut segments = timed_segments(&best.curves, req.state.time, req.config.limits.segment_time);
     let tail = segments.split_off(best.planned);
@@ -513,6 +630,7 @@ fn choose(
         min_clearance: best.min_clearance,
         obstacles_in_view: sight.view.len(),
         deadline_reached,
+        solve_budget_spent: budget_spent,
         guidance: if sight.guide().is_some() {
             Guidance::ShortestPath
         } else {
@@ -523,31 +641,46 @@ fn choose(
     })
 }
 
-/// A window without a plan: a solver error when the budget ran out first,
-/// else infeasible.
+/// What stopped a search before it had tried every start.
+#[derive(Clone, Copy)]
+enum Unfinished {
+    /// Every start was tried.
+    Finished,
+    /// The time budget ran out.
+    Deadline,
+    /// The solve budget of this many subproblems ran out.
+    SolveBudget(usize),
+}
+
+/// A window without a plan: a deadline error when the time budget ran out
+/// first, else infeasible, saying whether the solve budget cut it short.
 fn failure(
-    deadline_reached: bool,
+    why: Unfinished,
     starts_tried: usize,
     stats: ScpStats,
     obstacles_in_view: usize,
 ) -> WindowFailure {
-    let reason = if deadline_reached {
-        "the time budget ran out before any start reached a feasible plan".to_string()
-    } else {
-        format!(
+    let reason = match why {
+        Unfinished::Deadline => {
+            "the time budget ran out before any start reached a feasible plan".to_string()
+        }
+        Unfinished::SolveBudget(budget) => format!(
+            "the solve budget of {budget} subproblems ran out after {starts_tried} starting guesses, none of which reached a plan that clears the {obstacles_in_view} obstacles in view within the flight limits (and, short of the goal, ends in a verified backup); fly on along the previous plan"
+        ),
+        Unfinished::Finished => format!(
             "none of {starts_tried} starting guesses converged to a plan that clears the {obstacles_in_view} obstacles in view within the flight limits (and, with backups on and short of the goal, ends in a verified backup inside the sensed space)"
-        )
+        ),
     };
-    let error = if deadline_reached {
-        PlanError::Deadline { reason }
-    } else {
-        PlanError::Infeasible { reason }
+    let error = match why {
+        Unfinished::Deadline => PlanError::Deadline { reason },
+        _ => PlanError::Infeasible { reason },
     };
     WindowFailure {
         error,
         stats,
         starts_tried,
         obstacles_in_view,
+        resume_after: None,
     }
 }
 
@@ -563,4 +696,26 @@ pub(crate) fn timed_segments(curves: &[QuadBezier], start_time: f64, dt: f64) ->
             duration: dt,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resumed_cycle;
+
+    #[test]
+    fn a_carried_on_rescue_begins_where_the_last_stopped_and_wraps_round() {
+        let from = |after| resumed_cycle(vec!['a', 'b', 'c'], vec!['x', 'y'], after);
+        let (a, b, c, x, y) = (
+            (false, 'a'),
+            (false, 'b'),
+            (false, 'c'),
+            (true, 'x'),
+            (true, 'y'),
+        );
+        assert_eq!(from(0), [a, b, c, x, y]);
+        assert_eq!(from(4), [y, a, b, c, x]);
+        // Past the end it wraps: every guess comes round again.
+        assert_eq!(from(7), from(2));
+        assert!(resumed_cycle(Vec::<char>::new(), vec![], 3).is_empty());
+    }
 }

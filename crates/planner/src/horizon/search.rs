@@ -66,6 +66,8 @@ pub(super) struct BackupSpec<'a> {
 /// What a window's search has found so far, over every start it solved.
 pub(super) struct Search<'a> {
     deadline: Option<Instant>,
+    /// Subproblems the window may solve over all its starts.
+    solve_budget: usize,
     /// `None` when plans need no backup.
     backup: Option<BackupSpec<'a>>,
     /// Radius of the holding circle that `room_to_hold` checks.
@@ -74,21 +76,37 @@ pub(super) struct Search<'a> {
     pub reports: Vec<StartReport>,
     pub stats: ScpStats,
     pub deadline_reached: bool,
+    /// The solve budget ran out before every start was tried.
+    pub budget_spent: bool,
 }
 
 impl<'a> Search<'a> {
-    /// Nothing found yet; every solve stops at `deadline`; every receding
-    /// plan needs a backup when `backup` says how to check one.
-    pub fn new(deadline: Option<Instant>, loiter: f64, backup: Option<BackupSpec<'a>>) -> Self {
+    /// Nothing found yet; every solve stops at `deadline`, and all of them
+    /// together at `solve_budget`; every receding plan needs a backup when
+    /// `backup` says how to check one.
+    pub fn new(
+        deadline: Option<Instant>,
+        solve_budget: usize,
+        loiter: f64,
+        backup: Option<BackupSpec<'a>>,
+    ) -> Self {
         Search {
             deadline,
+            solve_budget,
             backup,
             loiter,
             best: None,
             reports: Vec::new(),
             stats: ScpStats::default(),
             deadline_reached: false,
+            budget_spent: false,
         }
+    }
+
+    /// No more starts will be tried: the deadline passed or the solve
+    /// budget is spent.
+    pub fn out_of_work(&self) -> bool {
+        self.deadline_reached || self.budget_spent
     }
 
     /// A plan that ranks as safe is in hand.
@@ -108,6 +126,10 @@ impl<'a> Search<'a> {
         for (kind, z0) in starts {
             if self.deadline.is_some_and(|d| Instant::now() >= d) {
                 self.deadline_reached = true;
+                return;
+            }
+            if self.stats.solves >= self.solve_budget {
+                self.budget_spent = true;
                 return;
             }
             let (outcome, backup) = self.run(problem, z0);
@@ -160,7 +182,9 @@ impl<'a> Search<'a> {
     /// backups on, the run's early stop settles only on an iterate that has
     /// one, which is kept rather than searched for again.
     fn run(&self, problem: &WindowProblem, z0: Vec<f64>) -> (ScpOutcome, Option<Backup>) {
-        let solver = Solver::new(problem).receding();
+        let solver = Solver::new(problem)
+            .receding()
+            .within_solves(self.solve_budget - self.stats.solves);
         if self.backup.is_none() || problem.terminal {
             return (solver.run(z0, self.deadline), None);
         }

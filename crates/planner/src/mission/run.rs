@@ -78,6 +78,9 @@ struct Attempt {
     fallback: Option<Committed>,
     /// The work of the failed attempts.
     spent: Effort,
+    /// Where the next window carries the rescue on
+    /// (`WindowRequest::resume_after`).
+    resume_after: usize,
 }
 
 /// What a step does after planning.
@@ -103,6 +106,9 @@ pub(super) struct MissionRun<'m> {
     /// The waypoints passed so far, and where; the next one to pass is
     /// `waypoints[passes.len()]`.
     passes: Vec<WaypointPass>,
+    /// Where the next window carries the rescue on: how far the windows
+    /// before it got when their solve budgets ran out without a plan.
+    resume_after: usize,
 }
 
 impl<'m> MissionRun<'m> {
@@ -127,6 +133,7 @@ impl<'m> MissionRun<'m> {
             previous: None,
             fails,
             passes: Vec::new(),
+            resume_after: 0,
         }
     }
 
@@ -149,6 +156,7 @@ impl<'m> MissionRun<'m> {
         } else {
             self.attempt()
         };
+        self.resume_after = attempt.resume_after;
         let (segment, arrived) = match self.take(index, attempt, t_window)? {
             Next::Fly { segment, arrived } => (segment, arrived),
             Next::End(ending) => return Ok(Some(ending)),
@@ -194,6 +202,9 @@ impl<'m> MissionRun<'m> {
                 .filter(|rest| !rest.is_empty()),
             deadline: self.deadline,
             leg: None,
+            // A commitment to fly on bounds the window's work.
+            solves_left: self.previous.as_ref().map(|_| mission.config.solve_budget),
+            resume_after: self.resume_after,
         };
         // The work of a failed attempt still counts in the window's stats.
         let mut spent = Effort::default();
@@ -225,21 +236,28 @@ impl<'m> MissionRun<'m> {
                             planned: Ok(plan),
                             fallback: None,
                             spent,
+                            resume_after: 0,
                         }
                     }
                     Err(failure) => spent.add(&failure),
                 }
             }
         }
+        req.solves_left = req
+            .solves_left
+            .map(|left| left.saturating_sub(spent.stats.solves));
         let mut planned = plan_window_accounted(&req);
         let mut fallback = None;
+        let mut resume_after = 0;
         if let Err(failure) = &planned {
             spent.add(failure);
+            resume_after = failure.resume_after.unwrap_or(0);
             fallback = self.fly_on();
             if fallback.is_none() && mission.config.viability_tail > 0 {
                 // Nothing left to fly on: a plan without the tail beats none.
                 planned = plan_window_accounted(&WindowRequest {
                     warm_start: None,
+                    solves_left: None,
                     ..req
                 });
                 if let Err(failure) = &planned {
@@ -251,6 +269,7 @@ impl<'m> MissionRun<'m> {
             planned: planned.map_err(|failure| failure.error),
             fallback,
             spent,
+            resume_after,
         }
     }
 
@@ -273,6 +292,7 @@ impl<'m> MissionRun<'m> {
             }),
             fallback: self.fly_on(),
             spent: Effort::default(),
+            resume_after: 0,
         }
     }
 

@@ -495,6 +495,8 @@ pub struct Solver<'p, 'a> {
     will_do: Option<&'p WillDo<'p>>,
     /// When the current run must stop, each solve included.
     deadline: Option<Instant>,
+    /// The most subproblems this run may solve (`within_solves`).
+    solve_cap: usize,
 }
 
 /// Where a run stands between iterations.
@@ -538,7 +540,21 @@ impl<'p, 'a> Solver<'p, 'a> {
             receding: false,
             will_do: None,
             deadline: None,
+            solve_cap: usize::MAX,
         }
+    }
+
+    /// The run solves at most `cap` subproblems, polishing included, and
+    /// ends with the iterate it has when they run out: the window's work
+    /// budget (`PlannerConfig::solve_budget`) is shared among its starts.
+    pub fn within_solves(mut self, cap: usize) -> Self {
+        self.solve_cap = cap;
+        self
+    }
+
+    /// No solve is left to this run.
+    fn out_of_solves(&self) -> bool {
+        self.stats.solves >= self.solve_cap
     }
 
     /// The plan is one receding-horizon window, re-optimised by the next
@@ -614,6 +630,9 @@ impl<'p, 'a> Solver<'p, 'a> {
         let p = self.cx.problem;
         let (mut z, mut curves) = (z.to_vec(), curves.to_vec());
         for _ in 0..2 {
+            if self.out_of_solves() {
+                return None;
+            }
             let lin = self.linearize(&z, &curves, p.settings.polish_trust);
             let violation = self.violation(&lin, &curves);
             if violation > p.settings.polish_below {
@@ -650,7 +669,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             refused: 0,
         };
         for _ in 0..s.max_iterations {
-            if deadline.is_some_and(|d| Instant::now() >= d) {
+            if deadline.is_some_and(|d| Instant::now() >= d) || self.out_of_solves() {
                 break;
             }
             if !self.iterate(&mut search) {
