@@ -35,27 +35,14 @@ def window(
 ) -> dict[str, Any]:
     """A ``POST /plan`` body on paper field ``seed``: the mission's first window (heading free), or
     with ``state="mid"`` the window after four committed segments (position, velocity and time from a
-    planned mission), or with ``state="warm"`` that window with the previous window's look-ahead and
-    tail as ``warm_start``, as a fleet in flight sends it."""
+    planned mission), or with ``state="warm"`` the fifth window of a client flying the mission window
+    by window (:func:`mission_windows`): with the previous answer as ``warm_start`` and
+    ``warm_start_backup``, as a fleet in flight sends it."""
     doc = scenarios.paper_random(seed)
     st: dict[str, Any] = {"position": doc["start"], "time": 0.0}
     warm: list[Any] | None = None
     if state == "warm":
-        import uavplan
-
-        body = window(seed, policy, "mid", tail)
-        previous = uavplan.plan_window(
-            body["state"], body["goal"], body["static_obstacles"], objective="length", viability_tail=tail
-        ).to_dict()
-        flown = previous["segments"][0]
-        p1, p2 = (flown["control_points"][1], flown["control_points"][2])
-        dt = doc["limits"]["segment_time"]
-        st = {
-            "position": p2,
-            "velocity": [2.0 * (p2[0] - p1[0]) / dt, 2.0 * (p2[1] - p1[1]) / dt],
-            "time": flown["end_time"],
-        }
-        warm = [{"control_points": s["control_points"]} for s in previous["segments"][1:] + previous["tail"]]
+        return {**mission_windows(seed, 4, policy, tail)[-1], "objective": "length"}
     if state == "mid":
         import uavplan
 
@@ -79,6 +66,62 @@ def window(
     return body
 
 
+def continued(body: dict[str, Any], answer: dict[str, Any]) -> dict[str, Any] | None:
+    """The next ``POST /plan`` body of a client flying ``answer``'s first segment, as the guide
+    says: state at the segment's end, ``warm_start`` the plan up to its backup, and
+    ``warm_start_backup`` the backup. None when the answer arrives or has nothing to go on."""
+    segments = answer["segments"]
+    if answer["reached_goal"] or answer["status"] not in ("ok", "deadline", "continue") or len(segments) < 2:
+        return None
+    flown = segments[0]
+    (_, p1, p2), dt = flown["control_points"], flown["end_time"] - flown["start_time"]
+    state = {
+        "position": p2,
+        "velocity": [2.0 * (p2[0] - p1[0]) / dt, 2.0 * (p2[1] - p1[1]) / dt],
+        "time": flown["end_time"],
+    }
+    return {
+        **body,
+        "state": state,
+        "warm_start": segments[1 : answer["backup_follows"]],
+        "warm_start_backup": answer["backup"],
+    }
+
+
+def mission_windows(
+    seed: int, count: int, policy: str | None = None, tail: int | None = None
+) -> list[dict[str, Any]]:
+    """Up to ``count`` ``POST /plan`` bodies along paper field ``seed``'s mission, from its second
+    window on, each continuing the previous one's answer (:func:`continued`), as a fleet in flight
+    sends them."""
+    import uavplan
+
+    doc = scenarios.paper_random(seed)
+    body: dict[str, Any] | None = {
+        "state": {"position": doc["start"], "time": 0.0},
+        "goal": doc["goal"],
+        "static_obstacles": doc["static_obstacles"],
+        **({} if policy is None else {"start_policy": policy}),
+        **({} if tail is None else {"viability_tail": tail}),
+    }
+    out: list[dict[str, Any]] = []
+    while body is not None and len(out) < count:
+        try:
+            answer = uavplan.plan_window(**body).to_dict()
+        except uavplan.InfeasibleError:
+            break  # nothing to fly on: the mission ends here
+        body = continued(body, answer)
+        if body is not None:
+            out.append(body)
+    return out
+
+
+def mid_mission_windows(seeds: Any, per_mission: int) -> list[dict[str, Any]]:
+    """``per_mission`` mid-mission bodies (:func:`mission_windows`) of each paper field in
+    ``seeds``, mission after mission."""
+    return [w for seed in seeds for w in mission_windows(seed, per_mission)]
+
+
 JSON = {"content-type": "application/json"}
 
 
@@ -99,10 +142,13 @@ async def run_level(
     duration: float,
     bodies: list[bytes] | None,
     headers: dict[str, str],
+    path: str = "/plan",
 ) -> dict[str, Any]:
-    """``POST /plan`` with ``bodies`` in turn, or ``GET /healthz`` when ``bodies`` is None."""
+    """``POST path`` with ``bodies`` in turn, or ``GET /healthz`` when ``bodies`` is None. For
+    ``/plan/batch``, ``windows`` counts the statuses of the windows in the answers."""
     latencies: list[float] = []
     statuses: dict[str, int] = {}
+    windows: dict[str, int] = {}
     sent = 0
     stop_at = time.perf_counter() + duration
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
@@ -118,8 +164,11 @@ async def run_level(
                     if body is None:
                         r = await http.get("/healthz")
                     else:
-                        r = await http.post("/plan", content=body, headers=JSON)
+                        r = await http.post(path, content=body, headers=JSON)
                     key = str(r.status_code)
+                    if path == "/plan/batch" and r.status_code == 200:
+                        for entry in r.json()["results"]:
+                            windows[entry["status"]] = windows.get(entry["status"], 0) + 1
                 except httpx.HTTPError as e:
                     key = type(e).__name__
                 latencies.append(time.perf_counter() - t0)
@@ -138,6 +187,8 @@ async def run_level(
         "p50_ms": percentile(ms, 0.50),
         "p95_ms": percentile(ms, 0.95),
         "p99_ms": percentile(ms, 0.99),
+        "windows": windows,
+        "windows_per_s": sum(windows.values()) / wall if wall > 0 else float("nan"),
     }
 
 
@@ -196,88 +247,154 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--markdown", default=None, help="also write a markdown report here (e.g. docs/load.md)")
     p.add_argument("--policy", default=None, help="start_policy of the requests (default: the server's)")
     p.add_argument(
-        "--state",
-        choices=["start", "mid", "warm"],
+        "--states",
         default="start",
-        help="first windows, mid-mission windows, or those with the previous plan as warm_start",
+        help="comma-separated: start (first windows), mid (mid-mission, no warm start), "
+        "warm (mid-mission with the previous answer as warm_start and warm_start_backup)",
     )
     p.add_argument("--tail", type=int, default=None, help="viability_tail of the requests")
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=0,
+        help="also POST /plan/batch with this many mid-mission windows a batch",
+    )
+    p.add_argument("--batch-clients", default="1,2,4", help="concurrency levels of the batches")
+    p.add_argument("--batch-fields", type=int, default=20, help="paper fields the batches' windows come from")
     args = p.parse_args(argv)
 
-    bodies = [json.dumps(window(seed, args.policy, args.state, args.tail)).encode() for seed in range(1, 11)]
     headers = {"X-API-Key": args.api_key} if args.api_key and args.url else {}
     proc = None
     url = args.url
     if url is None:
         proc, url = start_server(args.workers)
+    sections: list[tuple[str, list[dict[str, Any]]]] = []
     try:
-        asyncio.run(run_level(url, 1, args.warmup, 30.0, bodies, headers))
-        results = []
-        for c in args.clients.split(","):
-            r = asyncio.run(run_level(url, int(c), args.requests, args.duration, bodies, headers))
-            base = asyncio.run(run_level(url, int(c), args.requests, args.duration, None, headers))
-            r["healthz_rps"] = base["throughput_rps"]
-            r["healthz_p99_ms"] = base["p99_ms"]
-            results.append(r)
+        for state in args.states.split(","):
+            bodies = [
+                json.dumps(window(seed, args.policy, state, args.tail)).encode() for seed in range(1, 11)
+            ]
+            sections.append((state, measure(url, args, args.clients, bodies, headers, "/plan")))
+        if args.batch:
+            sections.append(
+                ("batch", measure(url, args, args.batch_clients, batches(args), headers, "/plan/batch"))
+            )
     finally:
         if proc is not None:
             stop_server(proc)
-    print(
-        f"POST /plan on paper fields, {url}, workers={args.workers if proc else '?'}, {os.cpu_count()} CPUs"
-    )
-    print(
-        f"{'clients':>7} {'requests':>8} {'req/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
-        f"{'healthz req/s':>13} {'ratio':>6}  statuses"
-    )
-    for r in results:
-        print(
-            f"{r['clients']:>7} {r['requests']:>8} {r['throughput_rps']:>8.1f} {r['p50_ms']:>8.1f} "
-            f"{r['p95_ms']:>8.1f} {r['p99_ms']:>8.1f} {r['healthz_rps']:>13.1f} "
-            f"{r['throughput_rps'] / r['healthz_rps']:>6.2f}  {r['statuses']}"
-        )
+    print(f"{url}, workers={args.workers if proc else '?'}, {os.cpu_count()} CPUs")
+    for state, results in sections:
+        print(f"-- {state}")
+        for r in results:
+            print(
+                f"clients {r['clients']:>3} requests {r['requests']:>5} req/s {r['throughput_rps']:>7.1f} "
+                f"windows/s {r['windows_per_s']:>7.1f} p50 {r['p50_ms']:>7.1f} p99 {r['p99_ms']:>7.1f} ms "
+                f"healthz req/s {r['healthz_rps']:>7.1f}  {r['statuses']} {r['windows'] or ''}"
+            )
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"url": url, "workers": args.workers, "results": results}, f, indent=2)
+            json.dump({"url": url, "workers": args.workers, "sections": dict(sections)}, f, indent=2)
     if args.markdown:
         with open(args.markdown, "w") as f:
-            f.write(markdown(args, results))
+            f.write(markdown(args, sections))
     return 0
 
 
-def markdown(args: argparse.Namespace, results: list[dict[str, Any]]) -> str:
+def batches(args: argparse.Namespace) -> list[bytes]:
+    """``POST /plan/batch`` bodies of ``args.batch`` mid-mission windows each, drawn in turn from
+    the first ``args.batch_fields`` paper fields' missions."""
+    windows = mid_mission_windows(range(1, args.batch_fields + 1), per_mission=8)
+    k = args.batch
+    rounds = [windows[i : i + k] for i in range(0, len(windows) - k + 1, k)] or [windows[:k]]
+    return [json.dumps({"windows": batch}).encode() for batch in rounds]
+
+
+def measure(
+    url: str, args: argparse.Namespace, levels: str, bodies: list[bytes], headers: dict[str, str], path: str
+) -> list[dict[str, Any]]:
+    """Each concurrency level of ``levels`` against ``path``, then ``GET /healthz`` the same way."""
+    asyncio.run(run_level(url, 1, args.warmup, 30.0, bodies, headers, path))
+    results = []
+    for c in levels.split(","):
+        r = asyncio.run(run_level(url, int(c), args.requests, args.duration, bodies, headers, path))
+        base = asyncio.run(run_level(url, int(c), args.requests, args.duration, None, headers))
+        r["healthz_rps"] = base["throughput_rps"]
+        r["healthz_p99_ms"] = base["p99_ms"]
+        results.append(r)
+    return results
+
+
+STATE_NAMES = {
+    "start": "first windows of paper fields 1–10 (heading free, no warm start)",
+    "mid": "the window after four committed segments of paper fields 1–10, without a warm start",
+    "warm": "the fifth window of paper fields 1–10, with the previous answer as `warm_start` and "
+    "`warm_start_backup`, as a client in flight sends it",
+}
+
+
+def markdown(args: argparse.Namespace, sections: list[tuple[str, list[dict[str, Any]]]]) -> str:
     import platform
 
     import uavplan
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout
     d = uavplan.defaults()
+    command = " ".join(a for a in sys.argv[1:] if not a.startswith("--markdown") and a != args.markdown)
     lines = [
         "# Load test of `POST /plan`",
         "",
-        "Generated by `python -m bench.load "
-        + " ".join(a for a in sys.argv[1:] if not a.startswith("--markdown") and a != args.markdown)
-        + "` — do not edit by hand.",
+        f"Generated by `python -m bench.load {command}` — do not edit by hand.",
         "",
         f"Machine: {os.cpu_count()} CPUs ({platform.platform()}), shared; the load generator runs on "
         f"the same cores as the {args.workers} uvicorn workers. git {commit.strip() or 'n/a'}, "
-        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Requests: paper random fields 1–10, "
-        f"{args.state} window, length objective, server defaults otherwise (start policy "
-        f"`{args.policy or d['start_policy']}`, guidance `{d['guidance']}`, viability tail "
-        f"{d['viability_tail'] if args.tail is None else args.tail}). *healthz req/s* is `GET /healthz` sent "
-        "the same way right after: what the "
-        "HTTP stack and the generator alone reach here, the ceiling for `/plan`.",
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Length objective, server defaults "
+        f"otherwise (start policy `{args.policy or d['start_policy']}`, guidance `{d['guidance']}`, "
+        f"viability tail {d['viability_tail'] if args.tail is None else args.tail}, "
+        f"solve budget {d['solve_budget']}). "
+        "*healthz req/s* is `GET /healthz` sent the same way right after each level: what the HTTP stack "
+        "and the generator alone reach here, the ceiling for `/plan`. A 429 is the admission control "
+        "refusing work beyond the solver slots and queue at once.",
+    ]
+    for state, results in sections:
+        lines += ["", *section(state, results, args)]
+    return "\n".join(lines) + "\n"
+
+
+def section(state: str, results: list[dict[str, Any]], args: argparse.Namespace) -> list[str]:
+    """The table of one state's levels (or of the batches')."""
+    if state == "batch":
+        head = [
+            f"## `POST /plan/batch`, {args.batch} mid-mission windows a batch",
+            "",
+            f"Windows 2–9 of the missions of paper fields 1–{args.batch_fields}, each continuing the "
+            "previous answer as a client in flight does (`bench.load.mission_windows`), in batches "
+            "of consecutive windows. *windows/s* counts answered windows by their `status`.",
+            "",
+            "| clients | batches | windows/s | batch p50 ms | batch p99 ms | healthz req/s "
+            "| windows/s / healthz | statuses | window statuses |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        return head + [
+            f"| {r['clients']} | {r['requests']} | {r['windows_per_s']:.1f} | {r['p50_ms']:.1f} | "
+            f"{r['p99_ms']:.1f} | {r['healthz_rps']:.1f} | {r['windows_per_s'] / r['healthz_rps']:.2f} | "
+            f"{r['statuses']} | {r['windows']} |"
+            for r in results
+        ]
+    head = [
+        f"## `POST /plan`, {state} windows",
+        "",
+        f"Requests: {STATE_NAMES[state]}.",
         "",
         "| clients | requests | req/s | p50 ms | p95 ms | p99 ms | healthz req/s | req/s / healthz "
         "| statuses |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for r in results:
-        lines.append(
-            f"| {r['clients']} | {r['requests']} | {r['throughput_rps']:.1f} | {r['p50_ms']:.1f} | "
-            f"{r['p95_ms']:.1f} | {r['p99_ms']:.1f} | {r['healthz_rps']:.1f} | "
-            f"{r['throughput_rps'] / r['healthz_rps']:.2f} | {r['statuses']} |"
-        )
-    return "\n".join(lines) + "\n"
+    return head + [
+        f"| {r['clients']} | {r['requests']} | {r['throughput_rps']:.1f} | {r['p50_ms']:.1f} | "
+        f"{r['p95_ms']:.1f} | {r['p99_ms']:.1f} | {r['healthz_rps']:.1f} | "
+        f"{r['throughput_rps'] / r['healthz_rps']:.2f} | {r['statuses']} |"
+        for r in results
+    ]
 
 
 if __name__ == "__main__":

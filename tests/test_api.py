@@ -28,7 +28,7 @@ from uavplan.service import app as app_module
 from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
-from bench.load import stop_server
+from bench.load import mid_mission_windows, stop_server
 from bench.tangent_graph import shortest_path
 from bench.verifier import arc_length, bezier_eval, default_field_of_view, verify_mission, verify_path
 
@@ -1127,3 +1127,32 @@ def test_real_uvicorn_serves_a_plan(live_server: str) -> None:
         with ThreadPoolExecutor(max_workers=8) as pool:
             codes = list(pool.map(lambda b: http.post("/plan", json=b).status_code, bodies))
     assert codes == [200] * 8
+
+
+def test_a_mid_flight_window_with_a_bad_goal_is_refused_not_flown_on(client: TestClient) -> None:
+    # With a warm start and backup that still verify, a window without a new plan answers
+    # "continue"; a window whose input is bad must be refused all the same (it once flew on).
+    window = mid_mission_windows(seeds=[5], per_mission=1)[0]
+    assert window["warm_start_backup"], "the window has a backup to fly on"
+    inside = {**window, "goal": window["static_obstacles"][0]["center"]}
+    assert_error(client.post("/plan", json=inside), 422, "goal", "lies inside")
+
+
+def test_a_solve_budget_bounds_a_window_that_can_fly_on_and_is_validated(client: TestClient) -> None:
+    windows = mid_mission_windows(seeds=range(1, 6), per_mission=3)
+    spent = 0
+    for window in windows:
+        doc = client.post("/plan", json={**window, "solve_budget": 1}).json()
+        assert doc["stats"]["solves"] <= 1, doc["stats"]
+        assert doc["status"] in ("ok", "continue"), doc
+        spent += doc["stats"]["solve_budget_spent"]
+        report = verify_window(doc, window, check_start_time=False)
+        assert report.ok, report.violations
+    assert spent > 0, "one solve a window leaves some windows short"
+    # Without a backup to fall back on, the budget does not bind: a first window plans in full.
+    first = window_request()
+    doc = client.post("/plan", json={**first, "solve_budget": 1}).json()
+    assert doc["status"] == "ok" and doc["stats"]["solves"] > 1
+    assert doc["stats"]["solve_budget_spent"] is False
+    for bad in (0, 10_001, 2.5):
+        assert_error(client.post("/plan", json={**first, "solve_budget": bad}), 422, "solve_budget")

@@ -395,9 +395,12 @@ def test_room_to_hold_and_reroutes_are_reported(guidance):
     assert np.all(np.diff(to_go) < 0)
     assert type(m["reroutes"]) is int and m["reroutes"] == 0
     if guidance == "shortest_path":
-        # In front of the S-bend the guide's corridor is unflyable: the detector must fire.
-        bend = uavplan.plan_mission(_s_bend()).to_dict()
+        # In front of the S-bend the guide's corridor is unflyable: when windows search to the
+        # end, the detector must fire. (At the default solve budget the windows there run out of
+        # solves and fly on along their backups instead, and the mission arrives another way.)
+        bend = uavplan.plan_mission({**_s_bend(), "solve_budget": 10_000}).to_dict()
         assert 1 <= bend["reroutes"] <= 3, bend["status"]
+        assert uavplan.plan_mission(_s_bend()).to_dict()["status"] == "reached_goal"
 
     # With backups the aircraft never flies deep into the channel: no backup fits between its walls
     # (a turn-round there is tighter than the limits allow), and one beyond its far end lies outside

@@ -132,6 +132,7 @@ def plan_window(
     viability_tail: int | None = None,
     backup: bool | None = None,
     hold_horizon: float | None = None,
+    solve_budget: int | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
     warm_start_backup: Iterable[Any] | np.ndarray | None = None,
     time_budget_ms: float | None = None,
@@ -158,7 +159,9 @@ def plan_window(
     ``result.backup_follows`` segments and ends in a closed lap of
     ``result.backup_lap`` segments); ``False`` is the paper's method.
     ``hold_horizon``: how long (s) the backup must stay clear of the moving
-    obstacles known. ``warm_start``: the previous answer's
+    obstacles known. ``solve_budget``: the most convex subproblems the window
+    solves when it has a ``warm_start_backup`` to fall back on; then it
+    answers with the best plan found by then, or ``continue``. ``warm_start``: the previous answer's
     ``segments[1:backup_follows]`` (or ``control_points``); with
     ``warm_start_backup``, its ``backup.segments``, a window that finds no
     new plan answers ``status == "continue"`` with those two when they still
@@ -205,6 +208,8 @@ def plan_window(
         doc["backup"] = backup
     if hold_horizon is not None:
         doc["hold_horizon"] = hold_horizon
+    if solve_budget is not None:
+        doc["solve_budget"] = solve_budget
     if warm_start is not None:
         doc["warm_start"] = _segments(warm_start)
     if warm_start_backup is not None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import asyncio
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TypeVar
@@ -85,6 +85,87 @@ class SolverPool:
         with self._lock:
             self._admitted -= 1
 
+    def _work(
+        self,
+        job: Callable[[float], T],
+        *,
+        arrived: float,
+        budget_s: float,
+        must_queue: bool,
+        timing: Timing,
+        on_start: Callable[[], None] = lambda: None,
+    ) -> Callable[[], T]:
+        """``job`` as the executor runs it: counted as running, given what is left of its budget
+        (:class:`BudgetSpentQueueing` when it waited the whole budget away)."""
+        submitted = time.perf_counter()
+
+        def work() -> T:
+            began = time.perf_counter()
+            timing.queued_s = max(timing.queued_s, began - submitted)
+            with self._lock:
+                self._running += 1
+            try:
+                on_start()
+                remaining_s = budget_s - (began - arrived)
+                if remaining_s <= 0 and must_queue:
+                    raise BudgetSpentQueueing(began - submitted)
+                return job(max(remaining_s * 1e3, MIN_BUDGET_MS))
+            finally:
+                timing.solved_s += time.perf_counter() - began
+                with self._lock:
+                    self._running -= 1
+
+        return work
+
+    async def run_batch(
+        self,
+        jobs: Sequence[tuple[Callable[[float], T], float]],
+        *,
+        arrived: float,
+        backstop_s: float,
+        timing: Timing,
+    ) -> list[T | Exception]:
+        """Each ``(job, budget_s)`` on the solver threads, admitted as one request: refused at once
+        (:class:`Overloaded`) like any other when the slots and queue are full. Its jobs then share
+        the executor's threads with every other solve, so never more than ``slots`` run at once,
+        and each job's budget counts from ``arrived``: a job gets what is left of it when it
+        starts, and one that waited behind the others until none was left is
+        :class:`BudgetSpentQueueing`. A job's exception is its result, in place;
+        jobs not done after ``backstop_s`` are :class:`Abandoned` (and dropped if not started).
+        ``timing`` sums the solving time and keeps the longest wait."""
+        if not jobs:
+            return []
+        timing.had_to_queue = self._admit()
+        loop = asyncio.get_running_loop()
+        all_done = asyncio.Event()
+        left = len(jobs)
+        lock = threading.Lock()
+
+        def one_done(future: Future[T]) -> None:
+            nonlocal left
+            with lock:
+                left -= 1
+                last = left == 0
+            if last:  # the batch holds its admission until its last job returns
+                self._release(future)
+                _call_soon(loop, all_done.set)
+
+        futures = []
+        free = max(self.slots - self._running, 0)
+        for i, (job, budget_s) in enumerate(jobs):
+            # Jobs beyond the free threads wait behind the others; one whose whole budget goes
+            # waiting is refused (BudgetSpentQueueing), as a queued request is.
+            must_queue = i >= free
+            work = self._work(job, arrived=arrived, budget_s=budget_s, must_queue=must_queue, timing=timing)
+            future = self._executor.submit(work)
+            future.add_done_callback(one_done)
+            futures.append(future)
+        with anyio.move_on_after(backstop_s):
+            await all_done.wait()
+        for f in futures:
+            f.cancel()
+        return [_result_of(f) for f in futures]
+
     async def run(
         self,
         job: Callable[[float], T],
@@ -104,23 +185,14 @@ class SolverPool:
         submitted = time.perf_counter()
         loop = asyncio.get_running_loop()
         started = asyncio.Event()
-
-        def work() -> T:
-            began = time.perf_counter()
-            timing.queued_s = began - submitted
-            with self._lock:
-                self._running += 1
-            try:
-                _call_soon(loop, started.set)
-                remaining_s = budget_s - (began - arrived)
-                if remaining_s <= 0 and must_queue:
-                    raise BudgetSpentQueueing(timing.queued_s)
-                return job(max(remaining_s * 1e3, MIN_BUDGET_MS))
-            finally:
-                timing.solved_s = time.perf_counter() - began
-                with self._lock:
-                    self._running -= 1
-
+        work = self._work(
+            job,
+            arrived=arrived,
+            budget_s=budget_s,
+            must_queue=must_queue,
+            timing=timing,
+            on_start=lambda: _call_soon(loop, started.set),
+        )
         future = self._executor.submit(work)
         future.add_done_callback(self._release)
         try:
@@ -136,6 +208,16 @@ class SolverPool:
         finally:
             # A queued job nobody waits for any more is dropped; a running one runs on, in its slot.
             future.cancel()
+
+
+def _result_of(future: Future[T]) -> T | Exception:
+    """A finished job's value or exception; :class:`Abandoned` for one that did not finish."""
+    if not future.done() or future.cancelled():
+        return Abandoned()
+    error = future.exception()
+    if error is None:
+        return future.result()
+    return error if isinstance(error, Exception) else RuntimeError(f"planner panic: {error}")
 
 
 def _call_soon(loop: asyncio.AbstractEventLoop, fn: Callable[[], object]) -> None:

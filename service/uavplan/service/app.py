@@ -58,10 +58,12 @@ from typing import Annotated, Any, TypeVar
 
 import anyio
 import anyio.to_thread
+import orjson
 from fastapi import Body, Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, PlainTextResponse, Response
+from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -95,25 +97,17 @@ def _error(
     return PlanJSONResponse(error_body([(field, reason)]), status_code=status, headers=headers)
 
 
-def _finite_json(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite_json(v) for v in value]
-    return value
+def render_json(content: Any) -> bytes:
+    """``content`` as compact UTF-8 JSON, rendered by orjson: every NaN or infinity becomes null
+    (JSON has neither), and numpy values are written as numbers."""
+    return orjson.dumps(content, option=orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS)
 
 
 class PlanJSONResponse(JSONResponse):
     """JSON that never fails on a stray NaN or infinity: such a number becomes null."""
 
     def render(self, content: Any) -> bytes:
-        try:
-            return super().render(content)
-        except ValueError:
-            return super().render(_finite_json(content))
+        return render_json(content)
 
 
 def core_field(field: str) -> str:
@@ -429,17 +423,41 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         core_default = math.ceil(4.0 * distance / req.limits.min_length) + 40
         return {"max_steps": cap} if core_default > cap else {}
 
-    def answer(
+    def answer_doc(
         result: uavplan.WindowResult | uavplan.MissionResult, samples_hz: float | None, local: Any = None
-    ) -> JSONResponse:
-        """The JSON answer of a result, rendered where it is called (on the solver thread); with
-        the ``LocalScenario`` of a geographic request, in both frames."""
+    ) -> dict[str, Any]:
+        """The answer document of a result; with the ``LocalScenario`` of a geographic request,
+        in both frames."""
         doc = result.to_dict()
         if samples_hz is not None:
             doc["samples"] = samples(result, samples_hz)
         if local is not None:
-            doc = local.answer(doc)
-        return PlanJSONResponse(doc)
+            doc = dict(local.answer(doc))
+        return doc
+
+    def answer(
+        result: uavplan.WindowResult | uavplan.MissionResult, samples_hz: float | None, local: Any = None
+    ) -> JSONResponse:
+        """The JSON answer of a result, rendered where it is called (on the solver thread)."""
+        return PlanJSONResponse(answer_doc(result, samples_hz, local))
+
+    def infeasible_window(reason: str, samples_hz: float | None) -> dict[str, Any]:
+        """The 200 answer of a window that no start could plan: nothing to fly, and why."""
+        return {
+            "status": "infeasible",
+            "reason": reason,
+            "segments": [],
+            "tail": [],
+            "backup": [],
+            "backup_follows": 0,
+            "backup_lap": 0,
+            "commit": 0,
+            "reached_goal": False,
+            "objective_value": None,
+            "min_clearance": None,
+            "stats": None,
+            "samples": [] if samples_hz is not None else None,
+        }
 
     def samples(result: uavplan.WindowResult | uavplan.MissionResult, rate_hz: float) -> list[dict[str, Any]]:
         """``samples`` of an answer: its committed and planned segments at ``rate_hz``, capped."""
@@ -494,6 +512,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     err: dict[str, Any] = {"model": schemas.ErrorResponse}
     common: dict[int | str, dict[str, Any]] = {401: err, 408: err, 413: err, 422: err, 429: err, 503: err}
 
+    def window_count(req: schemas.PlanRequest) -> int:
+        """Obstacles and zones of a window, counted against ``max_obstacles``."""
+        return (
+            len(req.static_obstacles)
+            + len(req.dynamic_obstacles)
+            + len(req.trajectory_obstacles)
+            + len(req.no_fly_zones)
+        )
+
     # --- routes ----------------------------------------------------------------
 
     @app.post(
@@ -507,12 +534,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         request: Request,
         req: Annotated[schemas.PlanRequest, Body(openapi_examples=schemas.plan_examples())],
     ) -> JSONResponse:
-        over_cap(
-            len(req.static_obstacles)
-            + len(req.dynamic_obstacles)
-            + len(req.trajectory_obstacles)
-            + len(req.no_fly_zones)
-        )
+        over_cap(window_count(req))
         kwargs = req.planner_kwargs()
         budget = settings.plan_budget(req.time_budget_ms)
 
@@ -525,28 +547,123 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except InvalidInputError as e:
             raise invalid(e) from None
         except InfeasibleError as e:
-            return timed(
-                request,
-                PlanJSONResponse(
-                    {
-                        "status": "infeasible",
-                        "reason": e.reason,
-                        "segments": [],
-                        "tail": [],
-                        "backup": [],
-                        "backup_follows": 0,
-                        "backup_lap": 0,
-                        "commit": 0,
-                        "reached_goal": False,
-                        "objective_value": None,
-                        "min_clearance": None,
-                        "stats": None,
-                        "samples": [] if req.samples_hz is not None else None,
-                    }
-                ),
-            )
+            return timed(request, PlanJSONResponse(infeasible_window(e.reason, req.samples_hz)))
         except PlanningError as e:
             raise unavailable(e) from None
+
+    # --- batches of windows ------------------------------------------------------
+
+    def batch_entry(index: int, raw: Any) -> schemas.PlanRequest | dict[str, Any]:
+        """Window ``index`` of a batch, validated on its own, or its error entry."""
+        try:
+            req = schemas.PlanRequest.model_validate(raw)
+            over_cap(window_count(req))
+            return req
+        except ValidationError as e:
+            items: list[tuple[str | None, str]] = [
+                (_loc(tuple(err.get("loc", ()))), _reason(dict(err))) for err in e.errors()
+            ]
+            return batch_error(index, 422, items or [("body", "invalid window")])
+        except ApiError as e:
+            return batch_error(index, e.status, [(e.field, e.reason)])
+
+    def batch_error(index: int, status: int, items: list[tuple[str | None, str]]) -> dict[str, Any]:
+        """A batch entry that got no answer, its fields prefixed with its place in the batch."""
+        prefix = f"windows.{index}"
+        named: list[tuple[str | None, str]] = [
+            (prefix if f in (None, "body") else f"{prefix}.{f}", reason) for f, reason in items
+        ]
+        return {"status": "error", "status_code": status, **error_body(named)}
+
+    def batch_job(
+        index: int, req: schemas.PlanRequest, budget_ms: float
+    ) -> Callable[[float], dict[str, Any]]:
+        """Window ``index`` of a batch as a solver-thread job: its ``POST /plan`` answer document,
+        or the error entry of what ``POST /plan`` would have refused."""
+        kwargs = req.planner_kwargs()
+
+        def job(ms: float) -> dict[str, Any]:
+            try:
+                result = uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
+            except InfeasibleError as e:
+                return infeasible_window(e.reason, req.samples_hz)
+            except InvalidInputError as e:
+                return batch_error(index, 422, [(core_field(e.field), e.reason)])
+            except DeadlineError as e:
+                too_small = f"{e.reason}: {budget_ms:g} ms is too small to plan this request"
+                return batch_error(index, 422, [("time_budget_ms", too_small)])
+            except PlanningError as e:
+                return batch_error(index, 503, [(None, f"the solver could not decide: {e.reason}")])
+            return answer_doc(result, req.samples_hz, req.geographic())
+
+        return _reraise_base(job)
+
+    def batch_failure(index: int, e: Exception) -> dict[str, Any]:
+        """The error entry of a batch window whose job did not answer: its budget went waiting
+        for a solver thread, it outlived the backstop, or a bug."""
+        if isinstance(e, BudgetSpentQueueing):
+            return batch_error(index, 503, [("time_budget_ms", str(e))])
+        if isinstance(e, Abandoned):
+            return batch_error(
+                index, 503, [("time_budget_ms", "the planner did not answer within its time budget")]
+            )
+        log.error("unhandled error in batch window %d", index, exc_info=e)
+        return batch_error(index, 500, [(None, "internal server error")])
+
+    def batch_result(
+        index: int,
+        entry: schemas.PlanRequest | dict[str, Any],
+        planned: dict[str, Any] | Exception | None,
+    ) -> dict[str, Any]:
+        """Entry ``index`` of a batch's answer: its error when it was refused before planning,
+        else its plan or the error its planning ended with."""
+        if isinstance(entry, dict):
+            return entry
+        if isinstance(planned, Exception):
+            return batch_failure(index, planned)
+        assert planned is not None
+        return planned
+
+    @app.post(
+        "/plan/batch",
+        response_model=None,
+        responses={200: {"model": schemas.PlanBatchResponse}, **common},
+        dependencies=auth,
+        summary="Plan a batch of independent windows across the solver threads",
+    )
+    async def plan_batch(request: Request, req: schemas.PlanBatchRequest) -> Response:
+        """Each window is what ``POST /plan`` takes and answers, in the same order; its budget
+        counts from the batch's arrival. One bad window gets its own error entry."""
+        arrived = getattr(request.state, "arrived", None) or time.perf_counter()
+        entries: list[schemas.PlanRequest | dict[str, Any]] = [
+            batch_entry(i, raw) for i, raw in enumerate(req.windows)
+        ]
+        valid = [(i, e) for i, e in enumerate(entries) if isinstance(e, schemas.PlanRequest)]
+        budgets = {i: settings.plan_budget(e.time_budget_ms) for i, e in valid}
+        timing = Timing()
+        failure: BaseException | None = None
+        try:
+            planned = await pool.run_batch(
+                [(batch_job(i, e, budgets[i]), budgets[i] / 1e3) for i, e in valid],
+                arrived=arrived,
+                backstop_s=max(budgets.values(), default=0.0) / 1e3 * GUARD_FACTOR + GUARD_SLACK_S,
+                timing=timing,
+            )
+        except Overloaded as e:
+            failure = e
+            raise refusal(e, 0.0, timing) from None
+        finally:
+            outcome = _outcome(failure)
+            registry.solve.observe(time.perf_counter() - arrived, "batch", outcome)
+            log_fields = getattr(request.state, "log", None)
+            if log_fields is not None:
+                log_fields.update(kind="batch", outcome=outcome, windows=len(entries))
+        answers = dict(zip((i for i, _ in valid), planned, strict=True))
+        results = [batch_result(i, entry, answers.get(i)) for i, entry in enumerate(entries)]
+        body = await anyio.to_thread.run_sync(render_json, {"results": results})
+        response = Response(body, media_type="application/json")
+        response.headers["Server-Timing"] = _server_timing(timing)
+        return response
 
     @app.post(
         "/missions",

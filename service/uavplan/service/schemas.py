@@ -59,6 +59,8 @@ MAX_VIABILITY_TAIL: int = int(DEFAULTS["max_viability_tail"])
 _BOUNDS: dict[str, Any] = {b["field"]: b for b in DEFAULTS["bounds"]}
 #: Longest ``hold_horizon`` accepted, s (the core's bound: every lap in it is checked).
 MAX_HOLD_HORIZON: float = float(_BOUNDS["hold_horizon"]["max"])
+#: Largest ``solve_budget`` accepted (the core's bound).
+MAX_SOLVE_BUDGET: int = int(_BOUNDS["solve_budget"]["max"])
 #: Most segments a ``warm_start_backup`` may hold: a backup is a transition and laps covering
 #: ``hold_horizon``, so its length grows as ``segment_time`` shrinks; the body cap bounds it too.
 MAX_BACKUP_SEGMENTS = HARD_MAX_OBSTACLES
@@ -97,6 +99,7 @@ def _whole_number(v: Any) -> Any:
 
 
 Count = Annotated[int, Field(strict=True), BeforeValidator(_whole_number)]
+SolveBudget = Annotated[Count, Field(ge=1, le=MAX_SOLVE_BUDGET)]
 
 
 def _nonzero(v: tuple[float, float] | None) -> tuple[float, float] | None:
@@ -333,6 +336,12 @@ class PlanRequest(Geographic):
         default=DEFAULTS["hold_horizon"],
         description="s the backup must stay clear of the moving obstacles known (at least one lap)",
     )
+    solve_budget: SolveBudget = Field(
+        default=DEFAULTS["solve_budget"],
+        description="the most convex subproblems the window solves when it has a warm_start_backup "
+        "to fall back on; then it answers with the best plan found, or continue (a first window has "
+        "none, and only its time budget bounds it)",
+    )
     warm_start: list[WarmSegment] | None = Field(
         default=None,
         max_length=MAX_SEGMENTS + MAX_VIABILITY_TAIL,
@@ -395,6 +404,7 @@ class PlanRequest(Geographic):
             "viability_tail": d["viability_tail"],
             "backup": d["backup"],
             "hold_horizon": d["hold_horizon"],
+            "solve_budget": d["solve_budget"],
             "warm_start": d.get("warm_start"),
             "warm_start_backup": d.get("warm_start_backup"),
         }
@@ -433,6 +443,7 @@ class Scenario(Geographic):
     viability_tail: Count = Field(default=DEFAULTS["viability_tail"], ge=0, le=MAX_VIABILITY_TAIL)
     backup: StrictBool = DEFAULTS["backup"]
     hold_horizon: HoldHorizon = DEFAULTS["hold_horizon"]
+    solve_budget: SolveBudget = DEFAULTS["solve_budget"]
     max_steps: Count | None = Field(default=None, ge=1, le=100_000)
 
     @field_validator("start_velocity")
@@ -604,6 +615,7 @@ class FleetShared(Geographic):
     room_to_hold: StrictBool = DEFAULTS["room_to_hold"]
     viability_tail: Count = Field(default=DEFAULTS["viability_tail"], ge=0, le=MAX_VIABILITY_TAIL)
     hold_horizon: HoldHorizon = DEFAULTS["hold_horizon"]
+    solve_budget: SolveBudget = DEFAULTS["solve_budget"]
     time_budget_ms: BudgetMs | None = None
 
     def obstacle_count(self) -> int:
@@ -758,7 +770,7 @@ class MissionResponse(Open):
         ),
     )
     backup_lap: int = Field(default=0, description="segments in the closed lap that ends backup")
-    windows: list[dict[str, Any]] = Field(
+    windows: list[Any] = Field(
         description="one per window; outcome planned, flew_previous_plan, held or failed"
     )
     metrics: MissionMetrics | None
@@ -782,6 +794,45 @@ class ErrorItem(BaseModel):
 
 class ErrorResponse(BaseModel):
     detail: list[ErrorItem]
+
+
+# --- batches of windows ---------------------------------------------------------
+
+#: Windows one ``POST /plan/batch`` may carry (the body-size limit applies too).
+MAX_BATCH_WINDOWS = 1_000
+
+
+class PlanBatchRequest(Strict):
+    """Independent windows, each a ``POST /plan`` request, planned across the solver threads.
+    Each entry is validated on its own, so one bad window gets its own error entry and the
+    rest are still planned."""
+
+    # The items are not declared as PlanRequest: an entry that is not one is answered in its
+    # own place, not by refusing the batch, so the schema must not promise the latter.
+    windows: list[Any] = Field(
+        min_length=1,
+        max_length=MAX_BATCH_WINDOWS,
+        description="each a POST /plan request (the PlanRequest schema), validated on its own: one "
+        "that is not gets an error entry in its place",
+    )
+
+
+class BatchError(BaseModel):
+    """A window of a batch that got no answer: ``status_code`` is what ``POST /plan`` would
+    have answered it (422 for an invalid window or a budget too small, 503 for one whose budget
+    ran out waiting for a solver thread), ``detail`` as in every error body, its fields
+    prefixed ``windows.<i>.``."""
+
+    status: Literal["error"]
+    status_code: int
+    detail: list[ErrorItem]
+
+
+class PlanBatchResponse(BaseModel):
+    """One entry per window, in the request's order: a ``POST /plan`` answer or a
+    :class:`BatchError`."""
+
+    results: list[PlanResponse | BatchError]
 
 
 # --- OpenAPI examples from the paper's scenarios -------------------------------
