@@ -9,7 +9,9 @@
 //! the paper's figures, under the defaults and under the paper's method,
 //! each with all three objectives, plus full knowledge on a few; with a
 //! scenario directory it adds those documents (say edited ones, named
-//! `<prefix><seed>.json`).
+//! `<prefix><seed>.json`). `FINGERPRINT_SOLVE_BUDGET=n` sets every
+//! mission's solve budget (10000 takes it out of the way, as before it
+//! existed).
 use planner::guidance::Guidance;
 use planner::horizon::StartPolicy;
 use planner::mission::{plan_full_knowledge, plan_mission, MissionResult};
@@ -79,11 +81,17 @@ fn main() {
             .collect();
         sets.push(("files", docs));
     }
+    let budget: Option<usize> = std::env::var("FINGERPRINT_SOLVE_BUDGET")
+        .ok()
+        .and_then(|v| v.parse().ok());
     for (tag, scenarios) in &sets {
         for base in scenarios {
             for objective in [Objective::Length, Objective::Time, Objective::Energy] {
                 let mut s = base.clone();
                 s.objective = objective;
+                if let Some(b) = budget {
+                    s.solve_budget = b;
+                }
                 let r = plan_mission(&s.mission(), None).expect("a valid scenario");
                 println!("{}", line(tag, &s, &r));
                 if *tag != "dense" {

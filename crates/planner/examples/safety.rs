@@ -54,6 +54,8 @@ fn main() {
         let (mut starts, mut solves) = (0usize, 0usize);
         let mut window_ms = Vec::new();
         let mut solves_per_window = Vec::new();
+        // Windows after a mission's first: the ones a solve budget binds.
+        let mut later_ms = Vec::new();
         let mut objective_sum = 0.0;
         for (field, sc) in scenarios.iter().enumerate() {
             let mission = configured(sc, objective);
@@ -104,6 +106,9 @@ fn main() {
                 solves += w.stats.solves;
                 window_ms.push(w.wall_time_ms);
                 solves_per_window.push(w.stats.solves);
+                if w.index > 0 {
+                    later_ms.push(w.wall_time_ms);
+                }
                 match w.outcome {
                     WindowOutcome::FlewPreviousPlan => flew_on += 1,
                     WindowOutcome::Held => held += 1,
@@ -122,6 +127,8 @@ fn main() {
             window_ms[window_ms.len() - 1],
             histogram(&solves_per_window)
         );
+        later_ms.sort_by(f64::total_cmp);
+        let later = |p: f64| later_ms[((later_ms.len() - 1) as f64 * p) as usize];
         if std::env::var("SAFETY_JSON").is_ok() {
             let record = serde_json::json!({
                 "set": set,
@@ -136,6 +143,10 @@ fn main() {
                 "window_ms": {
                     "p50": q(0.5), "p90": q(0.9), "p99": q(0.99), "p999": q(0.999),
                     "max": window_ms[window_ms.len() - 1],
+                },
+                "later_window_ms": {
+                    "p50": later(0.5), "p99": later(0.99), "p999": later(0.999),
+                    "max": later_ms[later_ms.len() - 1],
                 },
                 "solves": solves_per_window,
                 "objective_sum_arrived": objective_sum,
