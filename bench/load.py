@@ -188,7 +188,10 @@ async def run_level(
         "p95_ms": percentile(ms, 0.95),
         "p99_ms": percentile(ms, 0.99),
         "windows": windows,
-        "windows_per_s": sum(windows.values()) / wall if wall > 0 else float("nan"),
+        # Windows answered with a plan or a continuation, not error entries.
+        "windows_per_s": sum(n for s, n in windows.items() if s != "error") / wall
+        if wall > 0
+        else float("nan"),
     }
 
 
@@ -368,7 +371,11 @@ def section(state: str, results: list[dict[str, Any]], args: argparse.Namespace)
             "",
             f"Windows 2–9 of the missions of paper fields 1–{args.batch_fields}, each continuing the "
             "previous answer as a client in flight does (`bench.load.mission_windows`), in batches "
-            "of consecutive windows. *windows/s* counts answered windows by their `status`.",
+            "of consecutive windows. *windows/s* counts the windows answered with a plan (`ok`, "
+            "`deadline`, `continue` or `infeasible`), not error entries; *window statuses* counts all by "
+            "their `status`. An `error` entry here is a window whose budget (`time_budget_ms`, default "
+            "from the server's settings, counted from the batch's arrival) ran out behind the other "
+            "windows: a 503 entry.",
             "",
             "| clients | batches | windows/s | batch p50 ms | batch p99 ms | healthz req/s "
             "| windows/s / healthz | statuses | window statuses |",

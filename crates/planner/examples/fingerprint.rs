@@ -106,6 +106,10 @@ fn main() {
         for objective in [Objective::Length, Objective::Time, Objective::Energy] {
             let mut s = Scenario::paper_random(seed);
             s.objective = objective;
+            // Full knowledge starts from the receding mission's path too.
+            if let Some(b) = budget {
+                s.solve_budget = b;
+            }
             let r = plan_full_knowledge(&s.mission(), None).expect("a valid scenario");
             println!("{}", line("full-knowledge", &s, &r));
         }

@@ -4,6 +4,8 @@
 //!     cargo run --release --example fleet -- swap 8 [RADIUS [MAX_STEPS]]
 //!     cargo run --release --example fleet -- FLEET.json
 //!
+//! `FLEET_SOLVE_BUDGET=n` sets a swap's solve budget (10000 takes it out of
+//! the way).
 //! Prints each aircraft's status and the fleet's closest approach and step
 //! times; the tests and `bench/fleet.py` verify independently.
 
@@ -13,6 +15,13 @@ use planner::horizon::PlannerConfig;
 use planner::{ObstacleField, Vec2};
 
 fn swap(n: usize, radius: f64, max_steps: Option<usize>) -> FleetMission {
+    let mut config = PlannerConfig::default();
+    if let Some(b) = std::env::var("FLEET_SOLVE_BUDGET")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        config.solve_budget = b;
+    }
     let aircraft = (0..n)
         .map(|i| {
             let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
@@ -23,7 +32,7 @@ fn swap(n: usize, radius: f64, max_steps: Option<usize>) -> FleetMission {
                 goal: -p,
                 priority: 0,
                 altitude: None,
-                config: PlannerConfig::default(),
+                config,
                 waypoints: Vec::new(),
             }
         })

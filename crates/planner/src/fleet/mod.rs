@@ -295,8 +295,13 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             via: None,
             goal_is_waypoint: true,
         }),
-        // A commitment to fly on bounds the window's work.
-        solves_left: m.previous.as_ref().map(|_| m.config.solve_budget),
+        // A commitment with a verified backup to fly on bounds the
+        // window's work; without backups it may end where nothing is.
+        solves_left: m
+            .previous
+            .as_ref()
+            .filter(|_| m.config.backup)
+            .map(|_| m.config.solve_budget),
         resume_after: 0,
     };
     let passing = m

@@ -49,11 +49,12 @@ pub struct PlannerConfig {
     /// moving obstacle, s; at least one lap of the holding pattern is always
     /// checked. Static obstacles are cleared for every lap, forever.
     pub hold_horizon: f64,
-    /// The most convex subproblems a window solves, over all its starts.
-    /// When they run out the window answers with the best verified plan it
-    /// has, or with none: a mission then flies on along its commitment,
-    /// whose verified backup leaves the aircraft safe while later windows
-    /// look on. This bounds a window's work by a count, the same on every
+    /// The most convex subproblems a window solves, over all its starts,
+    /// when it has a commitment with a verified backup to fall back on
+    /// (backups on, and not the mission's first window). When they run out
+    /// the window answers with the best verified plan it has, or with none:
+    /// a mission then flies on along its commitment, whose verified backup
+    /// leaves the aircraft safe while later windows look on. This bounds a window's work by a count, the same on every
     /// machine, where the deadline bounds it by the clock.
     pub solve_budget: usize,
     /// Iteration cap, trust region, margins and stopping rules of each

@@ -205,7 +205,8 @@ pub struct WindowRequest<'a> {
     /// Where the window stands on a waypoint route; `None` when the goal
     /// is the mission's own.
     pub leg: Option<Leg>,
-    /// With a verified commitment to fall back on, the most convex
+    /// With a commitment to fall back on that ends in a verified backup,
+    /// the most convex
     /// subproblems this window may solve: normally
     /// `PlannerConfig::solve_budget`, less what an earlier attempt at the
     /// same step spent. When they run out it answers with the best plan it

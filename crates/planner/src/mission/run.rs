@@ -202,8 +202,13 @@ impl<'m> MissionRun<'m> {
                 .filter(|rest| !rest.is_empty()),
             deadline: self.deadline,
             leg: None,
-            // A commitment to fly on bounds the window's work.
-            solves_left: self.previous.as_ref().map(|_| mission.config.solve_budget),
+            // A commitment with a verified backup to fly on bounds the
+            // window's work; without backups it may end where nothing is.
+            solves_left: self
+                .previous
+                .as_ref()
+                .filter(|_| mission.config.backup)
+                .map(|_| mission.config.solve_budget),
             resume_after: self.resume_after,
         };
         // The work of a failed attempt still counts in the window's stats.
