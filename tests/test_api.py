@@ -19,7 +19,7 @@ import httpx
 import numpy as np
 import pytest
 import uavplan
-from conftest import wait_until_healthy
+from conftest import verify_window, wait_until_healthy
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -88,22 +88,6 @@ def assert_error(resp: httpx.Response, status: int, field: str | None, reason_pa
         assert match, f"no error names {field!r}: {body}"
         assert any(reason_part in i["reason"] for i in match), body
     return body
-
-
-def verify_window(resp_doc: dict[str, Any], req: dict[str, Any], **kw: Any):
-    # The request's limits over the core's defaults, as the core reads them; the instantaneous speeds
-    # are checked whenever the request bounds them (the default).
-    limits = {**uavplan.defaults()["limits"], **(req.get("limits") or {})}
-    scenario = {
-        "start": req["state"]["position"],
-        "start_velocity": req["state"].get("velocity"),
-        "static_obstacles": req.get("static_obstacles", []),
-        "dynamic_obstacles": req.get("dynamic_obstacles", []),
-        "limits": limits,
-        "goal": req["goal"],
-    }
-    kw.setdefault("check_speeds", limits["instantaneous_speed_limits"])
-    return verify_mission(resp_doc, scenario, check_goal=False, **kw)
 
 
 # --- health, docs ---------------------------------------------------------------

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import uavplan
+from conftest import verify_window
 from fastapi.testclient import TestClient
 from uavplan import scenarios
 from uavplan.service import schemas
@@ -17,7 +17,6 @@ from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
 from bench.load import mid_mission_windows
-from bench.verifier import verify_mission
 
 #: A closed ring of circles 7 m from the start: no window can leave it (tests/test_api.py).
 RING = [
@@ -38,22 +37,7 @@ def client() -> Iterator[TestClient]:
 
 def verified(answer: dict[str, Any], window: dict[str, Any]) -> None:
     """The answer's committed plan and backup pass the independent verifier against the window."""
-    limits = {**uavplan.defaults()["limits"], **(window.get("limits") or {})}
-    scenario = {
-        "start": window["state"]["position"],
-        "start_velocity": window["state"].get("velocity"),
-        "static_obstacles": window.get("static_obstacles", []),
-        "dynamic_obstacles": window.get("dynamic_obstacles", []),
-        "limits": limits,
-        "goal": window["goal"],
-    }
-    report = verify_mission(
-        answer,
-        scenario,
-        check_goal=False,
-        check_start_time=False,
-        check_speeds=limits["instantaneous_speed_limits"],
-    )
+    report = verify_window(answer, window, check_start_time=False)
     assert report.ok, report.violations
 
 

@@ -744,3 +744,17 @@ fn a_window_that_spends_its_solve_budget_says_so_and_the_mission_flies_on() {
         );
     }
 }
+
+#[test]
+fn without_backups_no_solve_budget_binds_since_a_commitment_may_end_nowhere() {
+    // The paper's method: a window that ran out of solves would fly on
+    // along a plan with nothing verified after it.
+    let mut s = Scenario::paper_random(8);
+    s.backup = false;
+    let unbounded = plan_mission(&s.mission(), None).expect("valid");
+    s.solve_budget = 1;
+    let budgeted = plan_mission(&s.mission(), None).expect("valid");
+    assert_eq!(budgeted.status, unbounded.status);
+    assert_eq!(budgeted.segments, unbounded.segments);
+    assert!(budgeted.windows[1..].iter().any(|w| w.stats.solves > 1));
+}

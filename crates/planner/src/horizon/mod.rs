@@ -205,15 +205,14 @@ pub struct WindowRequest<'a> {
     /// Where the window stands on a waypoint route; `None` when the goal
     /// is the mission's own.
     pub leg: Option<Leg>,
-    /// With a commitment to fall back on that ends in a verified backup,
-    /// the most convex
-    /// subproblems this window may solve: normally
+    /// With a commitment to fall back on that ends in a verified backup, the
+    /// most convex subproblems this window may solve: normally
     /// `PlannerConfig::solve_budget`, less what an earlier attempt at the
     /// same step spent. When they run out it answers with the best plan it
     /// has, or none, and the caller flies on along its commitment. `None`
-    /// when there is nothing to fall back on (a mission's first window):
-    /// answering early without a plan would leave the aircraft without a
-    /// safe command, so only the deadline bounds it.
+    /// when there is nothing to fall back on (a mission's first window, or
+    /// backups off): answering early without a plan would leave the
+    /// aircraft without a safe command, so only the deadline bounds it.
     pub solves_left: Option<usize>,
     /// How far the search of the window before got, when its solve budget
     /// ran out before any start gave a plan (`WindowFailure::resume_after`):
