@@ -295,13 +295,11 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             via: None,
             goal_is_waypoint: true,
         }),
-        // A commitment with a verified backup to fly on bounds the
-        // window's work; without backups it may end where nothing is.
-        solves_left: m
-            .previous
-            .as_ref()
-            .filter(|_| m.config.backup)
-            .map(|_| m.config.solve_budget),
+        // No solve budget binds a fleet member yet: the rescue is not
+        // carried on across a member's steps, and without that, budgeted
+        // windows in a congested crossing flew on until their members gave
+        // up (crossing-64-3101: 46 of 64 arrived at budget 40, 63 without).
+        solves_left: None,
         resume_after: 0,
     };
     let passing = m

@@ -51,7 +51,8 @@ pub struct PlannerConfig {
     pub hold_horizon: f64,
     /// The most convex subproblems a window solves, over all its starts,
     /// when it has a commitment with a verified backup to fall back on
-    /// (backups on, and not the mission's first window). When they run out
+    /// (backups on, not the mission's first window, and not yet a fleet
+    /// member's window). When they run out
     /// the window answers with the best verified plan it has, or with none:
     /// a mission then flies on along its commitment, whose verified backup
     /// leaves the aircraft safe while later windows look on. This bounds a window's work by a count, the same on every
