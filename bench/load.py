@@ -1,16 +1,18 @@
-"""Bounded load test of ``POST /plan`` on loopback (httpx async clients).
+"""Bounded load test of ``POST /plan`` and ``POST /plan/batch`` on loopback (httpx async clients).
 
 Starts ``uavplan serve`` on 127.0.0.1 with ``--workers`` processes (or uses
-``--url``), then for each concurrency level (default 1, 8, 32 clients) sends
-paper-field windows (``paper_random`` seeds 1..10, start window) until
-``--requests`` have been answered or ``--duration`` seconds have passed, and
-reports throughput and p50/p95/p99 latency. As a baseline measured in the same
-run, each level also sends ``GET /healthz`` the same way: the throughput of the
-HTTP stack and of this load generator alone on this machine, which bounds what
-``/plan`` could reach. Every request has a timeout, and the server it started
-is always stopped.
+``--url``), then for each window state (``--states``: first windows, mid-mission
+windows, warm windows continuing the previous answer) and each concurrency
+level (default 1, 8, 32 clients) sends paper-field windows (``paper_random``
+seeds 1..10) until ``--requests`` have been answered or ``--duration`` seconds
+have passed, and reports throughput and p50/p95/p99 latency. With ``--batch N``
+it also sends ``POST /plan/batch`` with N mid-mission windows each and reports
+windows per second. As a baseline measured in the same run, each level also
+sends ``GET /healthz`` the same way: the throughput of the HTTP stack and of
+this load generator alone on this machine, which bounds what ``/plan`` could
+reach. Every request has a timeout, and the server it started is always stopped.
 
-    python -m bench.load --workers 2 --requests 600 --json load.json
+    python -m bench.load --workers 2 --states start,warm,mid --batch 100 --markdown docs/load.md
 """
 
 from __future__ import annotations
@@ -40,7 +42,6 @@ def window(
     ``warm_start_backup``, as a fleet in flight sends it."""
     doc = scenarios.paper_random(seed)
     st: dict[str, Any] = {"position": doc["start"], "time": 0.0}
-    warm: list[Any] | None = None
     if state == "warm":
         return {**mission_windows(seed, 4, policy, tail)[-1], "objective": "length"}
     if state == "mid":
@@ -57,8 +58,6 @@ def window(
         "static_obstacles": doc["static_obstacles"],
         "objective": "length",
     }
-    if warm is not None:
-        body["warm_start"] = warm
     if policy is not None:
         body["start_policy"] = policy
     if tail is not None:
@@ -69,9 +68,11 @@ def window(
 def continued(body: dict[str, Any], answer: dict[str, Any]) -> dict[str, Any] | None:
     """The next ``POST /plan`` body of a client flying ``answer``'s first segment, as the guide
     says: state at the segment's end, ``warm_start`` the plan up to its backup, and
-    ``warm_start_backup`` the backup. None when the answer arrives or has nothing to go on."""
+    ``warm_start_backup`` the backup (a ``continue`` answer may hold one segment before it). None when
+    the answer arrives or leaves nothing after its first segment."""
     segments = answer["segments"]
-    if answer["reached_goal"] or answer["status"] not in ("ok", "deadline", "continue") or len(segments) < 2:
+    flying = answer["status"] in ("ok", "deadline", "continue")
+    if answer["reached_goal"] or not flying or len(segments) + len(answer["backup"]) < 2:
         return None
     flown = segments[0]
     (_, p1, p2), dt = flown["control_points"], flown["end_time"] - flown["start_time"]

@@ -295,10 +295,10 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             via: None,
             goal_is_waypoint: true,
         }),
-        // No solve budget binds a fleet member yet: the rescue is not
-        // carried on across a member's steps, and without that, budgeted
-        // windows in a congested crossing flew on until their members gave
-        // up (crossing-64-3101: 46 of 64 arrived at budget 40, 63 without).
+        // No solve budget binds a fleet member yet: its rescue is not
+        // carried on from step to step, and without that, in measurement,
+        // budgeted windows in a congested crossing flew on until many
+        // members gave up and held.
         solves_left: None,
         resume_after: 0,
     };
@@ -324,17 +324,10 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             reason: "failure injected".into(),
         })
     } else {
-        // Passing the waypoint first; without a plan that does, heading for
-        // it with what is left of the solve budget.
-        let heading = |spent: usize| WindowRequest {
-            solves_left: req.solves_left.map(|left| left.saturating_sub(spent)),
-            ..req
-        };
-        match passing.as_ref().map(plan_window_accounted) {
-            Some(Ok(plan)) => Ok(plan),
-            Some(Err(f)) => plan_window_accounted(&heading(f.stats.solves)).map_err(|f| f.error),
-            None => plan_window_accounted(&req).map_err(|f| f.error),
-        }
+        // Passing the waypoint first; without a plan that does, heading for it.
+        passing
+            .and_then(|p| plan_window_accounted(&p).ok())
+            .map_or_else(|| plan_window_accounted(&req).map_err(|f| f.error), Ok)
     };
     let wall_time_ms = || began.elapsed().as_secs_f64() * 1e3;
     let step = |outcome, commitment, error| MemberStep {
