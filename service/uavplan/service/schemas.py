@@ -770,7 +770,7 @@ class MissionResponse(Open):
         ),
     )
     backup_lap: int = Field(default=0, description="segments in the closed lap that ends backup")
-    windows: list[Any] = Field(
+    windows: list[dict[str, Any]] = Field(
         description="one per window; outcome planned, flew_previous_plan, held or failed"
     )
     metrics: MissionMetrics | None
