@@ -295,8 +295,7 @@ pub fn plan_window_accounted(req: &WindowRequest) -> Result<WindowPlan, WindowFa
     }
     let arrivals = search.reports.len();
     recede(req, &base, &mut search, &mut warnings);
-    let resume_after = carried_on(req, &search, arrivals);
-    choose(req, &sight, search, warnings, began, resume_after)
+    choose(req, &sight, search, warnings, began, arrivals)
 }
 
 /// Checks the request before any work; the error names the first input out
@@ -573,8 +572,8 @@ fn resumed_cycle<G>(rest: Vec<G>, fan: Vec<G>, resume_after: usize) -> Vec<(bool
 /// without a plan: past the receding starts it tried beyond the leading
 /// ones (`reports` after the arrivals' `arrivals`), counted from where it
 /// began.
-fn carried_on(req: &WindowRequest, search: &Search, arrivals: usize) -> usize {
-    let tried = search.reports[arrivals..]
+fn carried_on(req: &WindowRequest, reports: &[StartReport], arrivals: usize) -> usize {
+    let tried = reports[arrivals..]
         .iter()
         .filter(|r| !leads(&r.kind))
         .count();
@@ -582,7 +581,9 @@ fn carried_on(req: &WindowRequest, search: &Search, arrivals: usize) -> usize {
 }
 
 /// The choose phase: the best feasible plan the search found, as segments
-/// to fly, or the failure with the work it spent.
+/// to fly, or the failure with the work it spent and, when the solve budget
+/// cut it short, where the next window carries the rescue on (counted from
+/// the reports after the first `arrivals`).
 #[allow(clippy::result_large_err)] // as `plan_window_accounted`'s
 fn choose(
     req: &WindowRequest,
@@ -590,7 +591,7 @@ fn choose(
     search: Search,
     warnings: Vec<String>,
     began: Instant,
-    resume_after: usize,
+    arrivals: usize,
 ) -> Result<WindowPlan, WindowFailure> {
     let Search {
         best,
@@ -610,7 +611,7 @@ fn choose(
         };
         let mut failed = failure(why, reports.len(), stats, sight.view.len());
         if let Unfinished::SolveBudget(_) = why {
-            failed.resume_after = Some(resume_after);
+            failed.resume_after = Some(carried_on(req, &reports, arrivals));
         }
         return Err(failed);
     };
