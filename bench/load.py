@@ -202,12 +202,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(workers: int) -> tuple[subprocess.Popen, str]:
+def start_server(workers: int, settings: dict[str, str] | None = None) -> tuple[subprocess.Popen, str]:
+    """``uavplan serve`` on a free loopback port with ``workers`` processes, the server's settings
+    from the environment (without an API key) and ``settings`` (``UAVPLAN_*`` variables)."""
     port = _free_port()
     cmd = [sys.executable, "-m", "uavplan.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
     cmd += ["--workers", str(workers)]
     env = {**os.environ}
     env.pop("UAVPLAN_API_KEY", None)
+    env.update(settings or {})
     proc = subprocess.Popen(
         cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )

@@ -46,34 +46,62 @@ def gauges(text: str) -> dict[str, float]:
     }
 
 
+def measure(maps: int, obstacles: int, budget_ms: float) -> dict[str, Any]:
+    """One worker's resident set and guide-cache gauges after each of ``maps`` windows, each on a
+    distinct field of ``obstacles`` circles."""
+    proc, url = start_server(1)
+    rows: list[dict[str, Any]] = []
+    try:
+        with httpx.Client(base_url=url, timeout=120) as http:
+            before = rss_mb(proc.pid)
+            for k in range(maps):
+                body = {
+                    "state": {"position": [0, 0], "velocity": [9, 9]},
+                    "goal": [100, 100],
+                    "static_obstacles": field(k, obstacles),
+                    "time_budget_ms": budget_ms,
+                }
+                status = http.post("/plan", json=body).status_code
+                g = gauges(http.get("/metrics").text)
+                rows.append(
+                    {
+                        "status": status,
+                        "rss_mb": rss_mb(proc.pid),
+                        "cache_mb": g["uavplan_guide_cache_bytes"] / 2**20,
+                        "guides": g["uavplan_guide_cache_guides"],
+                    }
+                )
+            bound = g["uavplan_guide_cache_max_bytes"] / 2**20
+    finally:
+        stop_server(proc)
+    return {
+        "maps": maps,
+        "obstacles": obstacles,
+        "before_mb": before,
+        "peak_mb": max(r["rss_mb"] for r in rows),
+        "cache_bound_mb": bound,
+        "statuses": sorted({r["status"] for r in rows}),
+        "rows": rows,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--maps", type=int, default=16)
     p.add_argument("--obstacles", type=int, default=1200)
     p.add_argument("--budget-ms", type=float, default=10_000)
     args = p.parse_args(argv)
-    proc, url = start_server(1)
+    m = measure(args.maps, args.obstacles, args.budget_ms)
     rows = ["| map | status | RSS MB | cache MB | guides kept |", "| --- | --- | --- | --- | --- |"]
-    try:
-        with httpx.Client(base_url=url, timeout=120) as http:
-            rows.append(f"| before | | {rss_mb(proc.pid):.0f} | 0 | 0 |")
-            for k in range(args.maps):
-                body = {
-                    "state": {"position": [0, 0], "velocity": [9, 9]},
-                    "goal": [100, 100],
-                    "static_obstacles": field(k, args.obstacles),
-                    "time_budget_ms": args.budget_ms,
-                }
-                status = http.post("/plan", json=body).status_code
-                g = gauges(http.get("/metrics").text)
-                rows.append(
-                    f"| {k + 1} | {status} | {rss_mb(proc.pid):.0f} | "
-                    f"{g['uavplan_guide_cache_bytes'] / 2**20:.0f} | {g['uavplan_guide_cache_guides']:.0f} |"
-                )
-            bound = g["uavplan_guide_cache_max_bytes"] / 2**20
-    finally:
-        stop_server(proc)
-    print(f"{args.maps} maps of {args.obstacles} circles, one worker, guide cache bound {bound:.0f} MiB\n")
+    rows.append(f"| before | | {m['before_mb']:.0f} | 0 | 0 |")
+    rows += [
+        f"| {k + 1} | {r['status']} | {r['rss_mb']:.0f} | {r['cache_mb']:.0f} | {r['guides']:.0f} |"
+        for k, r in enumerate(m["rows"])
+    ]
+    print(
+        f"{args.maps} maps of {args.obstacles} circles, one worker, "
+        f"guide cache bound {m['cache_bound_mb']:.0f} MiB\n"
+    )
     print("\n".join(rows))
     return 0
 

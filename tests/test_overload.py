@@ -359,10 +359,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture
-def server() -> Iterator[tuple[str, int]]:
+def _serve(settings: dict[str, str]) -> Iterator[tuple[str, int]]:
     port = _free_port()
-    env = {**os.environ, "UAVPLAN_BODY_TIMEOUT_S": "1", "UAVPLAN_LIMIT_CONCURRENCY": "4"}
+    env = {**os.environ, **settings}
     cmd = [sys.executable, "-m", "uavplan.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
     proc = subprocess.Popen(
         cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
@@ -372,6 +371,18 @@ def server() -> Iterator[tuple[str, int]]:
         yield "127.0.0.1", port
     finally:
         stop_server(proc)
+
+
+@pytest.fixture
+def server() -> Iterator[tuple[str, int]]:
+    """Short body and head deadlines, so a stalled client is dropped soon."""
+    yield from _serve({"UAVPLAN_BODY_TIMEOUT_S": "1", "UAVPLAN_HEADER_TIMEOUT_S": "1"})
+
+
+@pytest.fixture
+def capped_server() -> Iterator[tuple[str, int]]:
+    """A connection cap of 4, and a head deadline long enough that idle connections stay."""
+    yield from _serve({"UAVPLAN_LIMIT_CONCURRENCY": "4", "UAVPLAN_HEADER_TIMEOUT_S": "600"})
 
 
 def _read_all(sock: socket.socket) -> bytes:
@@ -392,11 +403,46 @@ def test_a_stalled_body_is_answered_408_and_dropped(server: tuple[str, int]) -> 
     assert b'"field":"body"' in answer
 
 
-def test_connections_beyond_the_cap_are_refused(server: tuple[str, int]) -> None:
+@pytest.mark.parametrize(
+    "sent",
+    [b"", b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Le"],
+    ids=["nothing", "half-a-header"],
+)
+def test_a_stalled_request_head_is_answered_408_and_dropped(server: tuple[str, int], sent: bytes) -> None:
+    with socket.create_connection(server, timeout=30) as sock:
+        sock.sendall(sent)
+        answer = _read_all(sock)  # ends when the server closes the connection
+    assert answer.startswith(b"HTTP/1.1 408"), answer[:200]
+
+
+def test_a_kept_alive_connection_gets_a_fresh_head_deadline_per_request(server: tuple[str, int]) -> None:
+    """The deadline covers one head, not the connection's life: requests on one connection
+    each get their answer, and the next head begun and never finished is dropped with 408."""
+    with socket.create_connection(server, timeout=30) as sock:
+        for _ in range(2):
+            sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+            assert _read_response(sock).startswith(b"HTTP/1.1 200")
+        sock.sendall(b"GET /healthz HTTP/1.1\r\nHo")
+        assert _read_all(sock).startswith(b"HTTP/1.1 408")
+
+
+def _read_response(sock: socket.socket) -> bytes:
+    """One answer with a ``content-length`` off a kept-alive connection."""
+    out = b""
+    while b"\r\n\r\n" not in out:
+        out += sock.recv(65536)
+    head, _, body = out.partition(b"\r\n\r\n")
+    length = int(re.search(rb"content-length: *(\d+)", head, re.I).group(1))  # type: ignore[union-attr]
+    while len(body) < length:
+        body += sock.recv(65536)
+    return head + b"\r\n\r\n" + body
+
+
+def test_connections_beyond_the_cap_are_refused(capped_server: tuple[str, int]) -> None:
     # 4 idle connections fill the cap of 4; the next request is refused by uvicorn (503).
-    idle = [socket.create_connection(server, timeout=30) for _ in range(4)]
+    idle = [socket.create_connection(capped_server, timeout=30) for _ in range(4)]
     try:
-        r = httpx.get(f"http://{server[0]}:{server[1]}/healthz", timeout=30)
+        r = httpx.get(f"http://{capped_server[0]}:{capped_server[1]}/healthz", timeout=30)
         assert r.status_code == 503
     finally:
         for s in idle:

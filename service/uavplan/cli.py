@@ -306,26 +306,9 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    import uvicorn
+    from uavplan.service.server import serve
 
-    from uavplan.service.settings import Settings
-
-    s = Settings()
-    uvicorn.run(
-        "uavplan.service.app:app",
-        host=args.host or s.host,
-        port=args.port if args.port is not None else s.port,
-        workers=args.workers or s.workers,
-        log_level=s.log_level,
-        # The app writes one JSON line per request (uavplan.access) in place of uvicorn's.
-        access_log=False,
-        proxy_headers=True,
-        forwarded_allow_ips=s.forwarded_allow_ips,
-        server_header=False,
-        limit_concurrency=s.limit_concurrency,
-        timeout_keep_alive=s.timeout_keep_alive_s,
-        timeout_graceful_shutdown=s.timeout_graceful_shutdown_s,
-    )
+    serve(host=args.host, port=args.port, workers=args.workers)
     return EXIT_OK
 
 

@@ -81,6 +81,13 @@ class Settings(BaseSettings):
     timeout_keep_alive_s: int = Field(
         default=5, ge=1, description="an idle keep-alive connection is closed after this, s"
     )
+    header_timeout_s: float = Field(
+        default=10.0,
+        gt=0,
+        description="a request's head (request line and headers) not complete within this of the "
+        "connection opening, or of its first byte on a kept-alive connection, is answered 408 and the "
+        "connection closed, s",
+    )
     body_timeout_s: float = Field(
         default=10.0,
         gt=0,
