@@ -9,6 +9,7 @@ by a solve that the test itself keeps blocked, so it cannot have waited for one.
 
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 import os
@@ -29,6 +30,7 @@ from conftest import wait_until_healthy
 from fastapi.testclient import TestClient
 from uavplan import scenarios
 from uavplan.service import app as app_module
+from uavplan.service import schemas
 from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
@@ -286,6 +288,44 @@ def test_solving_and_building_the_answer_run_on_a_solver_thread(
         assert c.post("/plan", json=BASE).status_code == 200
     assert blocked.threads == _Answer.built_on == rendered_on[:1]
     assert blocked.threads[0].startswith("uavplan-solver")
+
+
+def _on_event_loop() -> bool:
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize(
+    ("path", "model"),
+    [
+        ("/plan", schemas.PlanRequest),
+        ("/plan/batch", schemas.PlanBatchRequest),
+        ("/missions", schemas.MissionRequest),
+        ("/fleet/plan", schemas.FleetPlanRequest),
+        ("/fleet/missions", schemas.FleetMissionRequest),
+    ],
+)
+def test_request_bodies_are_validated_off_the_event_loop(
+    path: str, model: type[Any], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A large body takes milliseconds to validate; on the loop a burst of them would hold up
+    ``/healthz``. Validation still answers a bad field with a 422 naming it."""
+    on_loop: list[bool] = []
+    validate = model.model_validate
+
+    def recording(cls: type[Any], value: Any, **kwargs: Any) -> Any:
+        on_loop.append(_on_event_loop())
+        return validate(value, **kwargs)
+
+    monkeypatch.setattr(model, "model_validate", classmethod(recording))
+    with TestClient(create_app(Settings())) as c:
+        r = c.post(path, json={"time_budget_ms": -1})
+    assert r.status_code == 422, r.text
+    assert "time_budget_ms" in [d["field"] for d in r.json()["detail"]], r.text
+    assert on_loop == [False]
 
 
 # --- #14 the viewer's security headers -------------------------------------------------------

@@ -59,7 +59,7 @@ from typing import Annotated, Any, TypeVar
 import anyio
 import anyio.to_thread
 import orjson
-from fastapi import Body, Depends, FastAPI, Query, Request
+from fastapi import Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, PlainTextResponse, Response
@@ -72,6 +72,7 @@ from uavplan import DeadlineError, InfeasibleError, InvalidInputError, PlanningE
 from uavplan.service import schemas
 from uavplan.service.admission import Abandoned, BudgetSpentQueueing, Overloaded, SolverPool, Timing
 from uavplan.service.auth import ApiKeyGate, key_dependency, protected_routes
+from uavplan.service.bodies import documented, parsed, register_schemas
 from uavplan.service.errors import ApiError, error_body
 from uavplan.service.metrics import CONTENT_TYPE, MetricsMiddleware, Registry
 from uavplan.service.requestlog import RequestLog, ensure_handler
@@ -529,11 +530,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         responses={200: {"model": schemas.PlanResponse}, **common},
         dependencies=auth,
         summary="Plan one receding-horizon window",
+        openapi_extra=documented(schemas.PlanRequest, schemas.plan_examples()),
     )
-    async def plan(
-        request: Request,
-        req: Annotated[schemas.PlanRequest, Body(openapi_examples=schemas.plan_examples())],
-    ) -> JSONResponse:
+    async def plan(request: Request) -> JSONResponse:
+        req = await parsed(request, schemas.PlanRequest)
         over_cap(window_count(req))
         kwargs = req.planner_kwargs()
         budget = settings.plan_budget(req.time_budget_ms)
@@ -630,14 +630,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         responses={200: {"model": schemas.PlanBatchResponse}, **common},
         dependencies=auth,
         summary="Plan a batch of independent windows across the solver threads",
+        openapi_extra=documented(schemas.PlanBatchRequest),
     )
-    async def plan_batch(request: Request, req: schemas.PlanBatchRequest) -> Response:
+    async def plan_batch(request: Request) -> Response:
         """Each window is what ``POST /plan`` takes and answers, in the same order; its budget
         counts from the batch's arrival. One bad window gets its own error entry."""
         arrived = getattr(request.state, "arrived", None) or time.perf_counter()
-        entries: list[schemas.PlanRequest | dict[str, Any]] = [
-            batch_entry(i, raw) for i, raw in enumerate(req.windows)
-        ]
+        req = await parsed(request, schemas.PlanBatchRequest)
+        entries: list[schemas.PlanRequest | dict[str, Any]] = await anyio.to_thread.run_sync(
+            lambda: [batch_entry(i, raw) for i, raw in enumerate(req.windows)]
+        )
         valid = [(i, e) for i, e in enumerate(entries) if isinstance(e, schemas.PlanRequest)]
         budgets = {i: settings.plan_budget(e.time_budget_ms) for i, e in valid}
         timing = Timing()
@@ -671,11 +673,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         responses={200: {"model": schemas.MissionResponse}, **common},
         dependencies=auth,
         summary="Plan a whole mission (receding horizon or full knowledge)",
+        openapi_extra=documented(schemas.MissionRequest, schemas.mission_examples()),
     )
-    async def missions(
-        request: Request,
-        req: Annotated[schemas.MissionRequest, Body(openapi_examples=schemas.mission_examples())],
-    ) -> Response:
+    async def missions(request: Request) -> Response:
+        req = await parsed(request, schemas.MissionRequest)
         over_cap(req.obstacle_count())
         doc = {**req.scenario_doc(), **capped_steps(req)}
         fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
@@ -727,8 +728,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         responses={200: {"model": schemas.FleetPlanResponse}, **common},
         dependencies=auth,
         summary="Plan one window for every aircraft of a fleet, deconflicted",
+        openapi_extra=documented(schemas.FleetPlanRequest),
     )
-    async def fleet_plan(request: Request, req: schemas.FleetPlanRequest) -> JSONResponse:
+    async def fleet_plan(request: Request) -> JSONResponse:
+        req = await parsed(request, schemas.FleetPlanRequest)
         over_cap(req.obstacle_count())
         doc = req.core_doc()
         budget = settings.plan_budget(req.time_budget_ms)
@@ -750,8 +753,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         responses={200: {"model": schemas.FleetMissionResponse}, **common},
         dependencies=auth,
         summary="Fly a fleet mission: one deconflicted fleet window per step",
+        openapi_extra=documented(schemas.FleetMissionRequest),
     )
-    async def fleet_missions(request: Request, req: schemas.FleetMissionRequest) -> JSONResponse:
+    async def fleet_missions(request: Request) -> JSONResponse:
+        req = await parsed(request, schemas.FleetMissionRequest)
         over_cap(req.obstacle_count())
         doc = {**req.core_doc(), **fleet_steps(req)}
         budget = settings.mission_budget(req.time_budget_ms)
@@ -841,6 +846,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def metrics() -> PlainTextResponse:
         return PlainTextResponse(registry.render(), media_type=CONTENT_TYPE)
 
+    # The planning routes read their bodies off the event loop (uavplan.service.bodies).
+    register_schemas(
+        app,
+        [
+            schemas.PlanRequest,
+            schemas.PlanBatchRequest,
+            schemas.MissionRequest,
+            schemas.FleetPlanRequest,
+            schemas.FleetMissionRequest,
+        ],
+    )
     mount_viewer(app)
     return app
 
