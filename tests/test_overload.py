@@ -219,6 +219,7 @@ def test_a_burst_beyond_the_slots_and_queue_is_refused_at_once_with_retry_after(
         for path, body in (("/plan", BASE), ("/missions", PAPER)):
             r = c.post(path, json=body)
             assert r.status_code == 429 and r.headers["Retry-After"] == "3", r.text
+            assert r.headers["Connection"] == "close"
             assert "busy" in _detail(r)["reason"]
         assert blocked.calls == 1 and not blocked.release.is_set()
         # Liveness and readiness do not wait for a solver.

@@ -371,7 +371,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 429,
                 None,
                 f"every solver slot is busy ({pool.running()} solving, {pool.queued()} queued); retry later",
-                retry_after,
+                # Closing the connection lets the retry be accepted by any worker (or replica),
+                # not the busy one that holds this kept-alive connection.
+                {**retry_after, "Connection": "close"},
             )
         if isinstance(e, BudgetSpentQueueing):
             return ApiError(503, "time_budget_ms", str(e), retry_after)
