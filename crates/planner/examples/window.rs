@@ -19,7 +19,7 @@ fn main() {
         };
         let m = s.mission();
         let t = Instant::now();
-        let guide = guide_for(m.goal, &m.field, 0.0);
+        let guide = guide_for(m.goal, &m.field, 0.0).expect("paper fields have no zones");
         let guide_ms = t.elapsed().as_secs_f64() * 1e3;
         let req = WindowRequest {
             state: State {

@@ -36,6 +36,15 @@ const MIN_BULGE: f64 = 1.0;
 /// but are more often cut short by the far side of the zone.
 const MAX_DEPTH: f64 = 200.0;
 
+/// Most discs a cover may hold. The guide routes around every pair of its
+/// circles, so it could not route a cover this large within any window's
+/// budget; a larger cover is not built (`zone_cover` is `None`) and the
+/// windows keep clear of the zones by their exact clearance alone. Without
+/// the bound a zone thousands of kilometres round, with a bulge of 1 m, would
+/// take hundreds of thousands of discs and minutes to cover, past every
+/// deadline.
+pub const MAX_COVER_DISCS: usize = 4096;
+
 /// A boundary edge: from `a` along unit `u` for `length`, zones to the left.
 #[derive(Clone, Copy)]
 struct BoundaryEdge {
@@ -54,18 +63,26 @@ impl BoundaryEdge {
         let t = (p - self.a).dot(&self.u).clamp(0.0, self.length);
         (self.a + self.u * t - p).norm()
     }
+
+    /// Fewest discs that can cover this edge: none covers a chord longer
+    /// than the one of the deepest disc, 2·√(2·MAX_DEPTH·b + b²).
+    fn fewest_discs(&self) -> f64 {
+        let b = self.bulge;
+        self.length / (2.0 * (2.0 * MAX_DEPTH * b + b * b).sqrt())
+    }
 }
 
 /// Discs covering the boundary of `zones`, each sticking out by less than
-/// `max(zone margin + margin, 1 m)`: what the guide routes around. The last
-/// answer is remembered per thread, as every window of a mission asks again.
-pub fn zone_cover(zones: &[NoFlyZone], margin: f64) -> Vec<Circle> {
+/// `max(zone margin + margin, 1 m)`: what the guide routes around; `None`
+/// when that takes more than `MAX_COVER_DISCS`. The last answer is
+/// remembered per thread, as every window of a mission asks again.
+pub fn zone_cover(zones: &[NoFlyZone], margin: f64) -> Option<Vec<Circle>> {
     if zones.is_empty() {
-        return Vec::new();
+        return Some(Vec::new());
     }
     type Key = (Vec<u64>, u64);
     thread_local! {
-        static LAST: RefCell<Option<(Key, Vec<Circle>)>> = const { RefCell::new(None) };
+        static LAST: RefCell<Option<(Key, Option<Vec<Circle>>)>> = const { RefCell::new(None) };
     }
     let key: Key = (
         zones
@@ -89,13 +106,20 @@ pub fn zone_cover(zones: &[NoFlyZone], margin: f64) -> Vec<Circle> {
     })
 }
 
-fn build(zones: &[NoFlyZone], margin: f64) -> Vec<Circle> {
+/// The cover, or `None` as soon as it is known to need more than
+/// `MAX_COVER_DISCS`: at once from the edges' lengths when even the deepest
+/// discs could not do, else when the count passes the bound.
+fn build(zones: &[NoFlyZone], margin: f64) -> Option<Vec<Circle>> {
     let edges = boundary_edges(zones, margin);
+    let fewest: f64 = edges.iter().map(BoundaryEdge::fewest_discs).sum();
+    if fewest > MAX_COVER_DISCS as f64 {
+        return None;
+    }
     let mut discs = Vec::new();
     for e in &edges {
-        cover_edge(e, zones, &edges, &mut discs);
+        cover_edge(e, zones, &edges, &mut discs)?;
     }
-    discs
+    Some(discs)
 }
 
 /// Every zone edge not shared, reversed, by another zone.
@@ -129,13 +153,14 @@ fn boundary_edges(zones: &[NoFlyZone], margin: f64) -> Vec<BoundaryEdge> {
     out
 }
 
-/// Adds discs until every sample of `e` lies at least δ = b/4 inside one.
+/// Adds discs until every sample of `e` lies at least δ = b/4 inside one;
+/// `None` when that would take `discs` past `MAX_COVER_DISCS`.
 fn cover_edge(
     e: &BoundaryEdge,
     zones: &[NoFlyZone],
     edges: &[BoundaryEdge],
     discs: &mut Vec<Circle>,
-) {
+) -> Option<()> {
     let slack = 0.25 * e.bulge;
     let steps = (e.length / slack).ceil().max(1.0) as usize;
     let first_own = discs.len();
@@ -148,10 +173,14 @@ fn cover_edge(
         if discs.last().is_some_and(|c| inside(c, p)) || discs.iter().any(|c| inside(c, p)) {
             continue;
         }
+        if discs.len() == MAX_COVER_DISCS {
+            return None;
+        }
         let disc = deepest_disc(e, p, zones, edges, slack);
         discs.push(disc);
     }
     debug_assert!(discs.len() >= first_own);
+    Some(())
 }
 
 /// The deepest disc (of depths MAX_DEPTH, half that, …, 0) whose centre lies
@@ -219,7 +248,7 @@ mod tests {
     /// Every boundary point is inside a disc, and no disc reaches more than
     /// the bulge beyond the zones (checked on dense samples of both).
     fn check_cover(zones: &[NoFlyZone], margin: f64, bulge: f64) -> usize {
-        let discs = zone_cover(zones, margin);
+        let discs = zone_cover(zones, margin).expect("a cover within the bound");
         for e in boundary_edges(zones, margin) {
             for s in 0..=2000 {
                 let p = e.a + e.u * (e.length * s as f64 / 2000.0);
@@ -264,5 +293,28 @@ mod tests {
         assert!(edges
             .iter()
             .all(|e| e.u.x.abs() < 1e-12 || e.u.y.abs() < 1e-12));
+    }
+
+    #[test]
+    fn a_zone_too_long_to_cover_is_refused_at_once_from_its_edges() {
+        // 4,000 km of boundary: even the deepest discs would need about 100,000.
+        let vast = zone(&[[0.0, -1e6], [1e6, -1e6], [1e6, 1e6], [0.0, 1e6]]);
+        let edges = boundary_edges(std::slice::from_ref(&vast), 0.0);
+        assert!(edges.iter().map(BoundaryEdge::fewest_discs).sum::<f64>() > MAX_COVER_DISCS as f64);
+        assert!(zone_cover(&[vast], 0.0).is_none());
+    }
+
+    #[test]
+    fn a_cover_that_outgrows_the_bound_while_built_is_given_up() {
+        // A thin sliver: no centre can lie deep inside it, so every disc has
+        // the bulge's radius, far more than the deepest-disc estimate says.
+        let long = 2.0 * MAX_COVER_DISCS as f64;
+        let sliver = zone(&[[0.0, 0.0], [long, 0.0], [long, 0.5]]);
+        let edges = boundary_edges(std::slice::from_ref(&sliver), 0.0);
+        assert!(edges.iter().map(BoundaryEdge::fewest_discs).sum::<f64>() < MAX_COVER_DISCS as f64);
+        assert!(zone_cover(&[sliver], 0.0).is_none());
+        // The same shape a tenth as long is covered.
+        let short = zone(&[[0.0, 0.0], [0.1 * long, 0.0], [0.1 * long, 0.5]]);
+        check_cover(&[short], 0.0, MIN_BULGE);
     }
 }

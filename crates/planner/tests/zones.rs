@@ -173,7 +173,8 @@ fn the_guide_routes_round_a_cup_of_zones_open_toward_the_start() {
     ];
     let mission = default_mission_among(&cup);
     let margin = mission.config.safety_margin;
-    let guide = planner::horizon::guide_for(mission.goal, &mission.field, margin);
+    let guide = planner::horizon::guide_for(mission.goal, &mission.field, margin)
+        .expect("a small cup is covered");
     let straight = (mission.goal - mission.start).norm();
     // Round the cup's rim and back: at least the rim's half-width more than
     // the straight line, which a guide blind to zones would give.

@@ -35,8 +35,9 @@ impl FleetRoute {
         deadline: Option<Instant>,
     ) -> Self {
         let shared = (guidance == Guidance::ShortestPath)
-            .then(|| cache.get_or_build(goal, guide_circles(field, margin), deadline))
-            .flatten();
+            .then(|| guide_circles(field, margin))
+            .flatten()
+            .and_then(|circles| cache.get_or_build(goal, circles, deadline));
         FleetRoute {
             goal,
             shared,

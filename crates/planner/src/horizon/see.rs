@@ -104,29 +104,32 @@ fn own_guide(req: &WindowRequest) -> Option<Arc<GuideMap>> {
         let now = Instant::now();
         now + d.saturating_duration_since(now) / 2
     });
-    let circles = guide_circles(req.field, req.config.safety_margin);
+    let circles = guide_circles(req.field, req.config.safety_margin)?;
     match req.guide_cache {
         Some(cache) => cache.get_or_build(req.goal, circles, half),
         None => GuideMap::build(req.goal, circles, half).map(Arc::new),
     }
 }
 
-/// The guide around every static obstacle of `field` (grown by `margin`).
-pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> GuideMap {
-    GuideMap::new(goal, guide_circles(field, margin))
+/// The guide around every static obstacle and no-fly zone of `field`
+/// (grown by `margin`); `None` when its zones are too large to cover.
+pub fn guide_for(goal: Vec2, field: &ObstacleField, margin: f64) -> Option<GuideMap> {
+    guide_circles(field, margin).map(|circles| GuideMap::new(goal, circles))
 }
 
 /// No-fly zones are charted, not sensed: the guide routes around every one
-/// of them from the first window (by the discs of `zone_cover`).
-pub(crate) fn guide_circles(field: &ObstacleField, margin: f64) -> Vec<Circle> {
-    field
+/// of them from the first window (by the discs of `zone_cover`). `None` when
+/// the zones take more discs than a guide could route (`MAX_COVER_DISCS`):
+/// then there is no guide, rather than one that leads into the zones.
+pub(crate) fn guide_circles(field: &ObstacleField, margin: f64) -> Option<Vec<Circle>> {
+    let zones = zone_cover(&field.zones, margin)?;
+    let obstacles = field
         .obstacles
         .iter()
         .filter(|o| o.is_static())
         .map(|o| Circle {
             center: o.center,
             radius: o.radius + margin,
-        })
-        .chain(zone_cover(&field.zones, margin))
-        .collect()
+        });
+    Some(obstacles.chain(zones).collect())
 }

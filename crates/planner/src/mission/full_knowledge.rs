@@ -82,7 +82,7 @@ fn guide_path(
             center: o.center,
             radius: o.radius + 1.0,
         })
-        .chain(zone_cover(&inflated.zones, 1.0))
+        .chain(zone_cover(&inflated.zones, 1.0)?)
         .collect();
     let guide = GuideMap::build(mission.goal, circles, deadline)?;
     let limits = &mission.config.limits;

@@ -71,6 +71,12 @@ impl<'m> MapMemory<'m> {
 
     fn rebuild(&mut self) {
         let margin = self.mission.config.safety_margin;
+        // Zones too large to cover leave the mission without a guide, as
+        // they leave a window without one (`guide_circles`).
+        let Some(zone_discs) = zone_cover(&self.mission.field.zones, margin) else {
+            (self.guide, self.ahead_guide) = (None, None);
+            return;
+        };
         let remembered: Vec<Circle> = self
             .mission
             .field
@@ -84,7 +90,7 @@ impl<'m> MapMemory<'m> {
             })
             .chain(self.excluded.iter().copied())
             // Charted, not sensed: every zone is known from the start.
-            .chain(zone_cover(&self.mission.field.zones, margin))
+            .chain(zone_discs)
             .collect();
         self.guide = grown(self.guide.take(), self.goal, &remembered, self.deadline);
         if let Some(ahead) = self.ahead {
