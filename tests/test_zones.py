@@ -72,3 +72,26 @@ def test_the_service_plans_round_a_zone_and_answers_422_for_a_bad_one(client: Te
     bad = client.post("/missions", json={**body, "no_fly_zones": [{"vertices": [[0, 0], [1, 1]]}]})
     assert bad.status_code == 422
     assert "no_fly_zones" in bad.text
+
+
+def test_a_zone_too_vast_for_the_guide_is_flown_round_without_one() -> None:
+    """A zone 2,000 km tall beside the path would take the guide's cover hundreds of thousands of
+    discs (it once ran minutes past a 300 ms budget, holding a solver slot, found by schemathesis).
+    The cover is refused at once, the service plans without a guide within the budget instead of
+    answering 503, and the flown path stays outside the zone."""
+    vast = [[200, -1e6], [1e6, -1e6], [1e6, 1e6], [200, 1e6]]
+    with TestClient(create_app(Settings(max_time_budget_ms=300, max_mission_budget_ms=3000))) as c:
+        window = {"state": {"position": [0, 0]}, "goal": [100, 100], "no_fly_zones": [{"vertices": vast}]}
+        r = c.post("/plan", json={**window, "time_budget_ms": 300})
+        assert r.status_code == 200 and r.json()["status"] == "ok", r.text
+        body = {
+            "start": [0, 0],
+            "goal": [100, 100],
+            "no_fly_zones": [{"vertices": vast}],
+            "time_budget_ms": 3000,
+        }
+        r = c.post("/missions", json=body)
+    assert r.status_code == 200, r.text
+    d = r.json()
+    assert d["status"] == "reached_goal", d["status"]
+    assert not samples(d["segments"]).intersects(Polygon(vast).buffer(-1e-9))
