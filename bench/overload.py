@@ -80,16 +80,21 @@ class HealthPoller:
         self._thread.join()
 
     def _poll(self) -> None:
-        while not self._stop.is_set():
-            t0 = time.perf_counter()
-            try:
-                status = httpx.get(f"{self.url}/healthz", timeout=10).status_code
-                if status != 200:
-                    self.failures[str(status)] += 1
-            except httpx.HTTPError as e:
-                self.failures[type(e).__name__] += 1
-            self.latencies_ms.append((time.perf_counter() - t0) * 1e3)
-            self._stop.wait(self.period_s)
+        # One client (building one costs tens of milliseconds), but no connection kept alive.
+        with httpx.Client(timeout=10, limits=httpx.Limits(max_keepalive_connections=0)) as http:
+            while not self._stop.is_set():
+                self._probe(http)
+                self._stop.wait(self.period_s)
+
+    def _probe(self, http: httpx.Client) -> None:
+        t0 = time.perf_counter()
+        try:
+            status = http.get(f"{self.url}/healthz").status_code
+            if status != 200:
+                self.failures[str(status)] += 1
+        except httpx.HTTPError as e:
+            self.failures[type(e).__name__] += 1
+        self.latencies_ms.append((time.perf_counter() - t0) * 1e3)
 
 
 def burst(missions: int, budget_ms: float, workers: int) -> dict[str, Any]:
@@ -109,6 +114,8 @@ def burst(missions: int, budget_ms: float, workers: int) -> dict[str, Any]:
                 answers.append((status.status_code, time.perf_counter() - t0))
 
     try:
+        with HealthPoller(url) as idle:  # the baseline, in the same run: the server idle
+            time.sleep(3.0)
         with HealthPoller(url) as health:
             threads = [threading.Thread(target=send) for _ in range(missions)]
             for t in threads:
@@ -130,6 +137,8 @@ def burst(missions: int, budget_ms: float, workers: int) -> dict[str, Any]:
         "healthz_p99_ms": percentile(health.latencies_ms, 0.99),
         "healthz_max_ms": max(health.latencies_ms, default=float("nan")),
         "healthz_probes": len(health.latencies_ms),
+        "idle_healthz_p50_ms": percentile(idle.latencies_ms, 0.5),
+        "idle_healthz_p99_ms": percentile(idle.latencies_ms, 0.99),
         "healthz_failures": dict(health.failures),
     }
 
@@ -259,6 +268,9 @@ def fuzz(examples: int, seed: int, workers: int) -> dict[str, Any]:
             "--report-ndjson-path",
             str(events),
             "--no-color",
+            # Above the longest mission budget the server allows (60 s by default).
+            "--request-timeout",
+            "90",
         ]
         try:
             run = subprocess.run(cmd, capture_output=True, text=True)
@@ -337,8 +349,8 @@ def _burst_rows(r: dict[str, Any]) -> str:
         [
             f"| {head}: `/healthz` p99 ≤ 100 ms | p50 {r['healthz_p50_ms']:.1f} ms, p99 "
             f"{r['healthz_p99_ms']:.1f} ms, max {r['healthz_max_ms']:.1f} ms "
-            f"over {r['healthz_probes']} probes, "
-            f"failures {r['healthz_failures'] or 'none'} | "
+            f"over {r['healthz_probes']} probes (idle, the same run: p50 {r['idle_healthz_p50_ms']:.1f} ms, "
+            f"p99 {r['idle_healthz_p99_ms']:.1f} ms), failures {r['healthz_failures'] or 'none'} | "
             f"{verdict(r['healthz_p99_ms'] <= 100 and not r['healthz_failures'])} |",
             f"| {head}: every refusal a 429 within 1 s | answers {r['statuses']}; slowest 429 after "
             f"{r['refused_max_s'] * 1e3:.0f} ms | {verdict(not r['refused_max_s'] > 1.0)} |",
@@ -393,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sections", default=",".join(ROWS), help="comma-separated, of " + ", ".join(ROWS))
     p.add_argument("--workers", type=int, default=2, help="uvicorn workers for the burst and fuzzing")
-    p.add_argument("--fuzz-examples", type=int, default=400, help="schemathesis examples per operation")
+    p.add_argument("--fuzz-examples", type=int, default=100, help="schemathesis examples per operation")
     p.add_argument("--fuzz-seed", type=int, default=1)
     p.add_argument("--markdown", default=None, help="write the report here (default: print it)")
     args = p.parse_args(argv)

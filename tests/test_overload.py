@@ -233,6 +233,35 @@ def test_a_burst_beyond_the_slots_and_queue_is_refused_at_once_with_retry_after(
     assert blocked.calls == 2
 
 
+def test_a_refused_request_is_refused_before_its_body_is_validated(
+    blocked: Blocked, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The seat is taken on arrival: beyond the slots and queue a request costs no validation
+    (a burst of large bodies is refused quickly), and a bad body that finds no seat is a 429, its
+    422 coming once it is let in."""
+    validated: list[str] = []
+    validate = schemas.PlanRequest.model_validate
+
+    def recording(cls: type[Any], value: Any, **kwargs: Any) -> Any:
+        validated.append("plan")
+        return validate(value, **kwargs)
+
+    app = create_app(Settings(solver_threads=1, solver_queue=0))
+    pool = app.state.solver_pool
+    with TestClient(app) as c, ThreadPoolExecutor(1) as clients:
+        running = clients.submit(c.post, "/plan", json={**BASE, "time_budget_ms": 10_000})
+        _until(lambda: pool.running() == 1)
+        monkeypatch.setattr(schemas.PlanRequest, "model_validate", classmethod(recording))
+        bad = {**BASE, "goal": "nowhere"}
+        r = c.post("/plan", json=bad)
+        assert r.status_code == 429 and validated == [], r.text
+        blocked.release.set()
+        assert running.result().status_code == 200
+        r = c.post("/plan", json=bad)
+        assert r.status_code == 422 and _detail(r)["field"] == "goal" and validated == ["plan"], r.text
+        assert pool.queued() == pool.running() == 0  # the refused body gave its seat back
+
+
 def test_a_budget_that_ends_in_the_queue_is_answered_when_it_ends(blocked: Blocked) -> None:
     app = create_app(Settings(solver_threads=1, solver_queue=1))
     pool = app.state.solver_pool

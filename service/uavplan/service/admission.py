@@ -1,7 +1,9 @@
 """Admission control: a fixed number of solver threads and a short queue in front of them.
 
-A request that finds every slot busy and the queue full is refused at once (:class:`Overloaded`,
-429 with ``Retry-After``) instead of burning its budget in a queue. A queued request whose budget
+A request takes its :class:`Seat` (a slot or a place in the queue) as it arrives, before its
+body is parsed, so one that finds every slot busy and the queue full is refused at once
+(:class:`Overloaded`, 429 with ``Retry-After``) instead of burning its budget in a queue, and
+without the cost of validating a body that will not be planned. A queued request whose budget
 runs out before a slot frees is taken off the queue and refused (:class:`BudgetSpentQueueing`)
 when its budget ends, not later. A slot is a thread of the pool's own executor, so a solve that
 the service has stopped waiting for (the backstop timeout) still holds its slot until it really
@@ -54,6 +56,31 @@ class Timing:
     had_to_queue: bool = False
 
 
+class Seat:
+    """A request's place among the pool's slots and queue, from its arrival until its job
+    returns. Used as a context manager: a request that ends before it hands its seat to a job
+    (a body refused as invalid, say) gives it back on leaving."""
+
+    def __init__(self, pool: SolverPool) -> None:
+        self._pool = pool
+        #: Every slot was busy when it came: its job waits behind other solves.
+        self.must_queue = pool._admit()
+        self._held = True
+
+    def hand_over(self, future: Future[T]) -> None:
+        """From now on ``future``'s end gives the seat back."""
+        self._held = False
+        future.add_done_callback(self._pool._release)
+
+    def __enter__(self) -> Seat:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        if self._held:
+            self._held = False
+            self._pool._release(None)
+
+
 class SolverPool:
     """``slots`` solver threads and at most ``queue`` requests waiting for one."""
 
@@ -61,7 +88,7 @@ class SolverPool:
         self.slots, self.queue = slots, queue
         self._executor = ThreadPoolExecutor(max_workers=slots, thread_name_prefix="uavplan-solver")
         self._lock = threading.Lock()
-        self._admitted = 0  # submitted and not finished: running or queued
+        self._admitted = 0  # seats taken and not given back: parsing, queued or running
         self._running = 0
 
     def running(self) -> int:
@@ -81,7 +108,11 @@ class SolverPool:
             self._admitted += 1
             return self._admitted > self.slots
 
-    def _release(self, _: Future[T]) -> None:
+    def seat(self) -> Seat:
+        """A seat for a request arriving now; :class:`Overloaded` when none is free."""
+        return Seat(self)
+
+    def _release(self, _: Future[T] | None) -> None:
         with self._lock:
             self._admitted -= 1
 
@@ -121,12 +152,12 @@ class SolverPool:
         self,
         jobs: Sequence[tuple[Callable[[float], T], float]],
         *,
+        seat: Seat,
         arrived: float,
         backstop_s: float,
         timing: Timing,
     ) -> list[T | Exception]:
-        """Each ``(job, budget_s)`` on the solver threads, admitted as one request: refused at once
-        (:class:`Overloaded`) like any other when the slots and queue are full. Its jobs then share
+        """Each ``(job, budget_s)`` on the solver threads, in one request's ``seat``. Its jobs share
         the executor's threads with every other solve, so never more than ``slots`` run at once,
         and each job's budget counts from ``arrived``: a job gets what is left of it when it
         starts, and one that waited behind the others until none was left is
@@ -135,19 +166,22 @@ class SolverPool:
         ``timing`` sums the solving time and keeps the longest wait."""
         if not jobs:
             return []
-        timing.had_to_queue = self._admit()
+        timing.had_to_queue = seat.must_queue
         loop = asyncio.get_running_loop()
         all_done = asyncio.Event()
         left = len(jobs)
         lock = threading.Lock()
 
-        def one_done(future: Future[T]) -> None:
+        last_done: Future[None] = Future()
+        seat.hand_over(last_done)  # the batch holds its seat until its last job returns
+
+        def one_done(_: Future[T]) -> None:
             nonlocal left
             with lock:
                 left -= 1
                 last = left == 0
-            if last:  # the batch holds its admission until its last job returns
-                self._release(future)
+            if last:
+                last_done.set_result(None)
                 _call_soon(loop, all_done.set)
 
         futures = []
@@ -170,18 +204,20 @@ class SolverPool:
         self,
         job: Callable[[float], T],
         *,
+        seat: Seat,
         arrived: float,
         budget_s: float,
         backstop_s: float,
         timing: Timing,
     ) -> T:
-        """``job(remaining_budget_ms)`` on a solver thread, the budget counted from ``arrived``
+        """``job(remaining_budget_ms)`` on a solver thread in the request's ``seat``, which the
+        job gives back when it returns; the budget counted from ``arrived``
         (``time.perf_counter()``); :class:`Abandoned` after ``backstop_s`` of solving. ``timing``
         is filled in as the request goes, whatever the outcome.
 
         A budget the request itself used up before it was queued (reading and validating it)
         still reaches the job, as a token budget: the planner then answers its own deadline."""
-        must_queue = timing.had_to_queue = self._admit()
+        must_queue = timing.had_to_queue = seat.must_queue
         submitted = time.perf_counter()
         loop = asyncio.get_running_loop()
         started = asyncio.Event()
@@ -194,7 +230,7 @@ class SolverPool:
             on_start=lambda: _call_soon(loop, started.set),
         )
         future = self._executor.submit(work)
-        future.add_done_callback(self._release)
+        seat.hand_over(future)
         try:
             if must_queue:
                 with anyio.move_on_after(max(budget_s - (time.perf_counter() - arrived), 0.0)):

@@ -52,8 +52,8 @@ import logging
 import math
 import re
 import time
-from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Callable, Iterator
+from contextlib import asynccontextmanager, contextmanager
 from typing import Annotated, Any, TypeVar
 
 import anyio
@@ -70,7 +70,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 import uavplan
 from uavplan import DeadlineError, InfeasibleError, InvalidInputError, PlanningError, scenarios
 from uavplan.service import schemas
-from uavplan.service.admission import Abandoned, BudgetSpentQueueing, Overloaded, SolverPool, Timing
+from uavplan.service.admission import Abandoned, BudgetSpentQueueing, Overloaded, Seat, SolverPool, Timing
 from uavplan.service.auth import ApiKeyGate, key_dependency, protected_routes
 from uavplan.service.bodies import documented, parsed, register_schemas
 from uavplan.service.errors import ApiError, error_body
@@ -330,14 +330,30 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     retry_after = {"Retry-After": str(settings.retry_after_s)}
 
-    async def solve(kind: str, request: Request, budget_ms: float, job: Callable[[float], T]) -> T:
-        """``job(remaining_budget_ms)`` on a solver slot; errors become answers (:func:`refusal`)."""
+    @contextmanager
+    def seated(request: Request, kind: str) -> Iterator[Seat]:
+        """The request's seat among the solver slots and queue, taken before its body is parsed;
+        a 429 at once when none is free."""
+        try:
+            seat = pool.seat()
+        except Overloaded as e:
+            record(request, kind, e, None, Timing())
+            raise refusal(e, 0.0, Timing()) from None
+        with seat:
+            yield seat
+
+    async def solve(
+        kind: str, request: Request, seat: Seat, budget_ms: float, job: Callable[[float], T]
+    ) -> T:
+        """``job(remaining_budget_ms)`` on a solver slot in the request's ``seat``; errors become
+        answers (:func:`refusal`)."""
         arrived = getattr(request.state, "arrived", None) or time.perf_counter()
         timing = Timing()
         failure: BaseException | None = None
         try:
             return await pool.run(
                 _reraise_base(job),
+                seat=seat,
                 arrived=arrived,
                 budget_s=budget_ms / 1e3,
                 backstop_s=budget_ms / 1e3 * GUARD_FACTOR + GUARD_SLACK_S,
@@ -350,20 +366,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             failure = e
             raise
         finally:
-            outcome = _outcome(failure)
-            registry.solve.observe(time.perf_counter() - arrived, kind, outcome)
-            if outcome not in ("rejected", "queue_timeout"):
-                registry.queued.observe(timing.queued_s, kind)
-            log_fields = getattr(request.state, "log", None)
-            if log_fields is not None:  # read by the access log (RequestLog)
-                log_fields.update(
-                    kind=kind,
-                    outcome=outcome,
-                    budget_ms=budget_ms,
-                    queue_ms=round(timing.queued_s * 1e3, 3),
-                    solve_ms=round(timing.solved_s * 1e3, 3),
-                )
-            request.state.server_timing = _server_timing(timing)
+            record(request, kind, failure, budget_ms, timing)
+
+    def record(
+        request: Request, kind: str, failure: BaseException | None, budget_ms: float | None, timing: Timing
+    ) -> None:
+        """A solve's metrics, access-log fields and ``Server-Timing``, whatever its outcome."""
+        arrived = getattr(request.state, "arrived", None) or time.perf_counter()
+        outcome = _outcome(failure)
+        registry.solve.observe(time.perf_counter() - arrived, kind, outcome)
+        if outcome not in ("rejected", "queue_timeout"):
+            registry.queued.observe(timing.queued_s, kind)
+        log_fields = getattr(request.state, "log", None)
+        if log_fields is not None:  # read by the access log (RequestLog)
+            log_fields.update(
+                kind=kind,
+                outcome=outcome,
+                budget_ms=budget_ms,
+                queue_ms=round(timing.queued_s * 1e3, 3),
+                solve_ms=round(timing.solved_s * 1e3, 3),
+            )
+        request.state.server_timing = _server_timing(timing)
 
     def refusal(e: Exception, budget_ms: float, timing: Timing) -> ApiError:
         if isinstance(e, Overloaded):
@@ -535,23 +558,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_extra=documented(schemas.PlanRequest, schemas.plan_examples()),
     )
     async def plan(request: Request) -> JSONResponse:
-        req = await parsed(request, schemas.PlanRequest)
-        over_cap(window_count(req))
-        kwargs = req.planner_kwargs()
-        budget = settings.plan_budget(req.time_budget_ms)
+        with seated(request, "window") as seat:
+            req = await parsed(request, schemas.PlanRequest)
+            over_cap(window_count(req))
+            kwargs = req.planner_kwargs()
+            budget = settings.plan_budget(req.time_budget_ms)
 
-        def job(ms: float) -> JSONResponse:
-            result = uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
-            return answer(result, req.samples_hz, req.geographic())
+            def job(ms: float) -> JSONResponse:
+                result = uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
+                return answer(result, req.samples_hz, req.geographic())
 
-        try:
-            return timed(request, await solve("window", request, budget, job))
-        except InvalidInputError as e:
-            raise invalid(e) from None
-        except InfeasibleError as e:
-            return timed(request, PlanJSONResponse(infeasible_window(e.reason, req.samples_hz)))
-        except PlanningError as e:
-            raise unavailable(e) from None
+            try:
+                return timed(request, await solve("window", request, seat, budget, job))
+            except InvalidInputError as e:
+                raise invalid(e) from None
+            except InfeasibleError as e:
+                return timed(request, PlanJSONResponse(infeasible_window(e.reason, req.samples_hz)))
+            except PlanningError as e:
+                raise unavailable(e) from None
 
     # --- batches of windows ------------------------------------------------------
 
@@ -637,37 +661,33 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def plan_batch(request: Request) -> Response:
         """Each window is what ``POST /plan`` takes and answers, in the same order; its budget
         counts from the batch's arrival. One bad window gets its own error entry."""
-        arrived = getattr(request.state, "arrived", None) or time.perf_counter()
-        req = await parsed(request, schemas.PlanBatchRequest)
-        entries: list[schemas.PlanRequest | dict[str, Any]] = await anyio.to_thread.run_sync(
-            lambda: [batch_entry(i, raw) for i, raw in enumerate(req.windows)]
-        )
-        valid = [(i, e) for i, e in enumerate(entries) if isinstance(e, schemas.PlanRequest)]
-        budgets = {i: settings.plan_budget(e.time_budget_ms) for i, e in valid}
-        timing = Timing()
-        failure: BaseException | None = None
-        try:
+        with seated(request, "batch") as seat:
+            arrived = getattr(request.state, "arrived", None) or time.perf_counter()
+            req = await parsed(request, schemas.PlanBatchRequest)
+            entries: list[schemas.PlanRequest | dict[str, Any]] = await anyio.to_thread.run_sync(
+                lambda: [batch_entry(i, raw) for i, raw in enumerate(req.windows)]
+            )
+            valid = [(i, e) for i, e in enumerate(entries) if isinstance(e, schemas.PlanRequest)]
+            budgets = {i: settings.plan_budget(e.time_budget_ms) for i, e in valid}
+            timing = Timing()
             planned = await pool.run_batch(
                 [(batch_job(i, e, budgets[i]), budgets[i] / 1e3) for i, e in valid],
+                seat=seat,
                 arrived=arrived,
                 backstop_s=max(budgets.values(), default=0.0) / 1e3 * GUARD_FACTOR + GUARD_SLACK_S,
                 timing=timing,
             )
-        except Overloaded as e:
-            failure = e
-            raise refusal(e, 0.0, timing) from None
-        finally:
-            outcome = _outcome(failure)
-            registry.solve.observe(time.perf_counter() - arrived, "batch", outcome)
+            # Each window's own outcome is in its entry; the batch itself was answered.
+            registry.solve.observe(time.perf_counter() - arrived, "batch", "ok")
             log_fields = getattr(request.state, "log", None)
             if log_fields is not None:
-                log_fields.update(kind="batch", outcome=outcome, windows=len(entries))
-        answers = dict(zip((i for i, _ in valid), planned, strict=True))
-        results = [batch_result(i, entry, answers.get(i)) for i, entry in enumerate(entries)]
-        body = await anyio.to_thread.run_sync(render_json, {"results": results})
-        response = Response(body, media_type="application/json")
-        response.headers["Server-Timing"] = _server_timing(timing)
-        return response
+                log_fields.update(kind="batch", outcome="ok", windows=len(entries))
+            answers = dict(zip((i for i, _ in valid), planned, strict=True))
+            results = [batch_result(i, entry, answers.get(i)) for i, entry in enumerate(entries)]
+            body = await anyio.to_thread.run_sync(render_json, {"results": results})
+            response = Response(body, media_type="application/json")
+            response.headers["Server-Timing"] = _server_timing(timing)
+            return response
 
     @app.post(
         "/missions",
@@ -678,44 +698,45 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_extra=documented(schemas.MissionRequest, schemas.mission_examples()),
     )
     async def missions(request: Request) -> Response:
-        req = await parsed(request, schemas.MissionRequest)
-        over_cap(req.obstacle_count())
-        doc = {**req.scenario_doc(), **capped_steps(req)}
-        fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
-        budget = settings.mission_budget(req.time_budget_ms)
-        check_format(req)
+        with seated(request, "mission") as seat:
+            req = await parsed(request, schemas.MissionRequest)
+            over_cap(req.obstacle_count())
+            doc = {**req.scenario_doc(), **capped_steps(req)}
+            fn = uavplan.plan_full_knowledge if req.mode == "full_knowledge" else uavplan.plan_mission
+            budget = settings.mission_budget(req.time_budget_ms)
+            check_format(req)
 
-        def job(ms: float) -> Response:
-            result = fn(doc, time_budget_ms=ms, planner=planner)
-            if req.format is not None:
-                return exported(result, req, doc)
-            return answer(result, req.samples_hz, req.geographic())
+            def job(ms: float) -> Response:
+                result = fn(doc, time_budget_ms=ms, planner=planner)
+                if req.format is not None:
+                    return exported(result, req, doc)
+                return answer(result, req.samples_hz, req.geographic())
 
-        try:
-            return timed(request, await solve("mission", request, budget, job))
-        except InvalidInputError as e:
-            raise invalid(e) from None
-        except InfeasibleError as e:
-            return timed(
-                request,
-                PlanJSONResponse(
-                    {
-                        "status": "no_safe_plan",
-                        "reached_goal": False,
-                        "reason": e.reason,
-                        "mode": req.mode,
-                        "objective": req.objective,
-                        "segments": [],
-                        "backup": [],
-                        "backup_lap": 0,
-                        "windows": [],
-                        "metrics": None,
-                        "samples": [] if req.samples_hz is not None else None,
-                    }
-                ),
-            )
-        except PlanningError as e:
-            raise unavailable(e) from None
+            try:
+                return timed(request, await solve("mission", request, seat, budget, job))
+            except InvalidInputError as e:
+                raise invalid(e) from None
+            except InfeasibleError as e:
+                return timed(
+                    request,
+                    PlanJSONResponse(
+                        {
+                            "status": "no_safe_plan",
+                            "reached_goal": False,
+                            "reason": e.reason,
+                            "mode": req.mode,
+                            "objective": req.objective,
+                            "segments": [],
+                            "backup": [],
+                            "backup_lap": 0,
+                            "windows": [],
+                            "metrics": None,
+                            "samples": [] if req.samples_hz is not None else None,
+                        }
+                    ),
+                )
+            except PlanningError as e:
+                raise unavailable(e) from None
 
     def fleet_steps(req: schemas.FleetMissionRequest) -> dict[str, int]:
         """A fleet mission's ``max_steps`` within ``max_mission_windows``, or a 422 naming it."""
@@ -733,21 +754,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_extra=documented(schemas.FleetPlanRequest),
     )
     async def fleet_plan(request: Request) -> JSONResponse:
-        req = await parsed(request, schemas.FleetPlanRequest)
-        over_cap(req.obstacle_count())
-        doc = req.core_doc()
-        budget = settings.plan_budget(req.time_budget_ms)
+        with seated(request, "fleet_window") as seat:
+            req = await parsed(request, schemas.FleetPlanRequest)
+            over_cap(req.obstacle_count())
+            doc = req.core_doc()
+            budget = settings.plan_budget(req.time_budget_ms)
 
-        def job(ms: float) -> JSONResponse:
-            result = uavplan.plan_fleet_window({**doc, "time_budget_ms": ms}, planner=planner)
-            return PlanJSONResponse(in_both_frames(result, req))
+            def job(ms: float) -> JSONResponse:
+                result = uavplan.plan_fleet_window({**doc, "time_budget_ms": ms}, planner=planner)
+                return PlanJSONResponse(in_both_frames(result, req))
 
-        try:
-            return timed(request, await solve("fleet_window", request, budget, job))
-        except InvalidInputError as e:
-            raise invalid(e) from None
-        except PlanningError as e:
-            raise unavailable(e) from None
+            try:
+                return timed(request, await solve("fleet_window", request, seat, budget, job))
+            except InvalidInputError as e:
+                raise invalid(e) from None
+            except PlanningError as e:
+                raise unavailable(e) from None
 
     @app.post(
         "/fleet/missions",
@@ -758,21 +780,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_extra=documented(schemas.FleetMissionRequest),
     )
     async def fleet_missions(request: Request) -> JSONResponse:
-        req = await parsed(request, schemas.FleetMissionRequest)
-        over_cap(req.obstacle_count())
-        doc = {**req.core_doc(), **fleet_steps(req)}
-        budget = settings.mission_budget(req.time_budget_ms)
+        with seated(request, "fleet_mission") as seat:
+            req = await parsed(request, schemas.FleetMissionRequest)
+            over_cap(req.obstacle_count())
+            doc = {**req.core_doc(), **fleet_steps(req)}
+            budget = settings.mission_budget(req.time_budget_ms)
 
-        def job(ms: float) -> JSONResponse:
-            result = uavplan.plan_fleet_mission(doc, time_budget_ms=ms, planner=planner)
-            return PlanJSONResponse(in_both_frames(result, req))
+            def job(ms: float) -> JSONResponse:
+                result = uavplan.plan_fleet_mission(doc, time_budget_ms=ms, planner=planner)
+                return PlanJSONResponse(in_both_frames(result, req))
 
-        try:
-            return timed(request, await solve("fleet_mission", request, budget, job))
-        except InvalidInputError as e:
-            raise invalid(e) from None
-        except PlanningError as e:
-            raise unavailable(e) from None
+            try:
+                return timed(request, await solve("fleet_mission", request, seat, budget, job))
+            except InvalidInputError as e:
+                raise invalid(e) from None
+            except PlanningError as e:
+                raise unavailable(e) from None
 
     # Public, like the viewer page that loads it before any key is typed: it plans nothing.
     # A plain function, so FastAPI runs it in a worker thread (a dense field takes milliseconds).

@@ -292,9 +292,7 @@ class PlanRequest(Geographic):
     """One receding-horizon window (``POST /plan``)."""
 
     state: State
-    goal: Point = Field(
-        description="[x, y], metres; not state.position, and outside every static obstacle"
-    )
+    goal: Point = Field(description="[x, y], metres; not state.position, and outside every static obstacle")
     static_obstacles: list[StaticObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
     dynamic_obstacles: list[DynamicObstacle] = Field(default_factory=list, max_length=HARD_MAX_OBSTACLES)
     trajectory_obstacles: list[TrajectoryObstacle] = Field(
