@@ -203,13 +203,17 @@ def half_open(url: str, connections: int, after_s: float) -> dict[str, Any]:
 
 
 def _still_open(s: socket.socket) -> bool:
+    """Whether the server still holds ``s``: it is closed once what the server sent last (a 408,
+    say) has been read and the end of the stream follows."""
     s.setblocking(False)
     try:
-        return s.recv(1, socket.MSG_PEEK) != b""
+        while s.recv(65536):
+            pass
     except BlockingIOError:
-        return True  # nothing to read, not closed
+        return True  # nothing more to read, and no end: still open
     except ConnectionResetError:
         return False
+    return False
 
 
 def _probe(url: str) -> str:
@@ -236,7 +240,7 @@ def stalls(limit_s: float) -> dict[str, Any]:
             limit_s,
         )
         headers = held_for(host, port, b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Le", limit_s)
-        idle = half_open(url, 200, 10.0)
+        idle = half_open(url, 200, 12.0)
     finally:
         stop_server(proc)
     return {"body_s": body, "headers_s": headers, **idle}
