@@ -74,9 +74,11 @@ class Settings(BaseSettings):
         description="whose `X-Forwarded-*` headers uvicorn trusts (`*` behind a cluster LB)",
     )
     limit_concurrency: int = Field(
-        default=64,
+        default=256,
         ge=1,
-        description="connections and requests a worker serves at once; beyond it uvicorn answers 503",
+        description="connections and requests a worker serves at once; beyond it uvicorn answers 503 "
+        "(connections still sending their head count too, until `UAVPLAN_HEADER_TIMEOUT_S` drops them; "
+        "bodies in flight take at most this many times `UAVPLAN_MAX_BODY_BYTES`)",
     )
     timeout_keep_alive_s: int = Field(
         default=5, ge=1, description="an idle keep-alive connection is closed after this, s"
