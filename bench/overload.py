@@ -277,7 +277,9 @@ def fuzz(examples: int, seed: int, workers: int) -> dict[str, Any]:
             "90",
         ]
         try:
-            run = subprocess.run(cmd, capture_output=True, text=True)
+            run = subprocess.run(
+                cmd, capture_output=True, text=True, cwd=tmp
+            )  # its cache stays out of the tree
         finally:
             stop_server(proc)
         statuses = _statuses(events)
