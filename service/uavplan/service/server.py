@@ -1,15 +1,15 @@
-"""The HTTP server the service runs in: uvicorn, configured from :class:`Settings`, with a
-deadline on every request's head, which uvicorn lacks.
+"""The HTTP server the service runs in: uvicorn, configured from :class:`Settings`, with a deadline on
+every request's head, which uvicorn lacks.
 
 uvicorn closes idle keep-alive connections, and the app answers a body that stalls with 408
-(``UAVPLAN_BODY_TIMEOUT_S``). Nothing in uvicorn times the head (request line and headers): a
-client that connects and sends nothing, or half a header, holds its connection for as long as it
-likes. Since uvicorn's connection cap (``UAVPLAN_LIMIT_CONCURRENCY``) counts such connections, as
-many of them as the cap make a worker answer every other client 503, ``/healthz`` included, for
-as long as they stay (the slowloris attack). :class:`HeadTimeoutH11Protocol` is uvicorn's own h11 protocol with one timer:
-a request's head must be complete within ``UAVPLAN_HEADER_TIMEOUT_S`` of the connection opening,
-or of its first byte on a kept-alive connection; otherwise the connection is answered 408 and
-closed. The time counts the whole head, not the gap between bytes, so a client that trickles a
+(``UAVPLAN_BODY_TIMEOUT_S``). Nothing in uvicorn times the head (request line and headers): a client
+that connects and sends nothing, or half a header, holds its connection for as long as it likes.
+Since uvicorn's connection cap (``UAVPLAN_LIMIT_CONCURRENCY``) counts such connections, as many of
+them as the cap make a worker answer every other client 503, ``/healthz`` included, for as long as
+they stay (the slowloris attack). :class:`HeadTimeoutH11Protocol` is uvicorn's own h11 protocol with
+one timer: a request's head must be complete within ``UAVPLAN_HEADER_TIMEOUT_S`` of the connection
+opening, or of its first byte on a kept-alive connection; otherwise the connection is answered 408
+and closed. The time counts the whole head, not the gap between bytes, so a client that trickles a
 byte at a time gains nothing.
 """
 
