@@ -33,11 +33,13 @@ Answers
   413 (body too large), 422 (validation, including a start or goal inside an
   obstacle: ``{"field": "state.position", "reason": "lies inside
   static_obstacles[3]"}``, and a budget too small to plan), 429 with
-  ``Retry-After`` (every solver slot busy and the queue full: refused at once),
+  ``Retry-After`` and ``Connection: close`` (every solver slot busy and the queue
+  full: refused at once, before the body is parsed),
   503 with ``Retry-After`` (the budget ran out waiting in the queue, or the
   planner outlived its backstop), 500 (a bug; no trace).
 * Load: each worker solves ``UAVPLAN_SOLVER_THREADS`` requests at once and lets
-  ``UAVPLAN_SOLVER_QUEUE`` wait; a budget counts from the request's arrival. The
+  ``UAVPLAN_SOLVER_QUEUE`` wait; a budget counts from the request's arrival, and
+  bodies are parsed and validated on a worker thread (:mod:`.bodies`). The
   ``Server-Timing`` header of a planned answer says the time queued and solving
   (``queue``, ``solve``, ms). ``/healthz`` and ``/readyz`` never wait for a
   solver: readiness means the planner has answered its self-check and the
