@@ -289,3 +289,56 @@ fn aircraft_fly_their_own_waypoint_routes_through_each_other_and_stay_separated(
         assert_eq!(r.waypoints_passed.len(), 1);
     }
 }
+
+/// An aircraft that cannot depart (its field of view too small to hold a
+/// backup), with nothing in the field that moves and no aircraft in its way,
+/// ends `no_safe_plan` at its first step, as the single mission does: its
+/// window would be refused at every step. A moving obstacle anywhere in the
+/// field may change its sky, so then it waits.
+#[test]
+fn an_aircraft_that_can_never_depart_ends_at_once_unless_something_moves() {
+    let config = PlannerConfig {
+        field_of_view: Some(1.0),
+        ..PlannerConfig::default()
+    };
+    let fleet = |field: ObstacleField| FleetMission {
+        aircraft: vec![FleetAircraft {
+            start: Vec2::new(0.0, 0.0),
+            start_velocity: None,
+            goal: Vec2::new(100.0, 100.0),
+            priority: 0,
+            altitude: None,
+            config,
+            waypoints: Vec::new(),
+        }],
+        field,
+        separation: SEPARATION,
+        max_steps: Some(5),
+    };
+    let still = plan_fleet_mission(&fleet(ObstacleField::new(&[], &[])), None, &|_, _| false)
+        .expect("valid fleet");
+    assert_eq!(still.steps.len(), 1);
+    let member = &still.members[0];
+    assert_eq!(member.status, MemberStatus::NoSafePlan);
+    assert!(
+        member
+            .reason
+            .as_deref()
+            .is_some_and(|r| r.contains("cannot depart")),
+        "{:?}",
+        member.reason
+    );
+    let mover = planner::Obstacle::moving(Vec2::new(500.0, 500.0), 5.0, Vec2::new(1.0, 0.0));
+    let moving = plan_fleet_mission(&fleet(ObstacleField::new(&[], &[mover])), None, &|_, _| {
+        false
+    })
+    .expect("valid fleet");
+    assert_eq!(moving.steps.len(), 5);
+    assert_eq!(moving.members[0].status, MemberStatus::NotDeparted);
+    // An injected failure is not the field's doing: the aircraft waits
+    // through the two injected steps, and ends at the first real refusal.
+    let injected = plan_fleet_mission(&fleet(ObstacleField::new(&[], &[])), None, &|s, _| s < 2)
+        .expect("valid fleet");
+    assert_eq!(injected.steps.len(), 3);
+    assert_eq!(injected.members[0].status, MemberStatus::NoSafePlan);
+}

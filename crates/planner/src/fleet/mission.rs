@@ -455,6 +455,24 @@ fn fleet_step(
                 f.flew_on += 1;
                 f.fly_on_route(c, a, &cx);
             }
+            (Outcome::Waiting, _)
+                if waiting_is_futile(
+                    step.error.as_ref(),
+                    step.traffic,
+                    &mission.field,
+                    window_fails(k),
+                ) =>
+            {
+                report.no_safe_plan += 1;
+                let why = step.error.map(|e| e.to_string()).unwrap_or_default();
+                f.ended = Some((
+                    MemberStatus::NoSafePlan,
+                    Some(format!(
+                        "step {index} at t = {time:.1} s: cannot depart: {why} (nothing in its \
+                         field moves and no aircraft is in its way, so waiting cannot help)"
+                    )),
+                ));
+            }
             (Outcome::Waiting, _) => {
                 report.waiting += 1;
                 f.wait(dt);
@@ -473,6 +491,24 @@ fn fleet_step(
     }
     report.wall_time_ms = began.elapsed().as_secs_f64() * 1e3;
     Ok(report)
+}
+
+/// An aircraft on the ground waits for its sky to change. It cannot when its
+/// window was refused as infeasible (not cut short by the clock or by an
+/// injected failure) with no other aircraft in its way and nothing in the
+/// field that moves: the same window then comes at every step, only later,
+/// and would be refused again until the mission's budget ran out.
+fn waiting_is_futile(
+    error: Option<&PlanError>,
+    traffic: usize,
+    field: &ObstacleField,
+    injected: bool,
+) -> bool {
+    !injected
+        && traffic == 0
+        && matches!(error, Some(PlanError::Infeasible { .. }))
+        && field.keepouts.is_empty()
+        && field.obstacles.iter().all(|o| o.is_static())
 }
 
 /// What one aircraft flew and is left committed to, as a flight.
