@@ -37,7 +37,9 @@ def header_timeout_s() -> float:
 
 class HeadTimeoutH11Protocol(H11Protocol):
     """uvicorn's h11 protocol, and a connection whose request head is not complete in time is
-    answered 408 and closed."""
+    answered 408 and closed. It tells a head from a body by uvicorn's ``cycle`` (the request in
+    progress: None before the first, complete between requests); the head-deadline tests in
+    ``tests/test_overload.py`` fail if a uvicorn release changes that."""
 
     _head_timer: asyncio.TimerHandle | None = None
 
