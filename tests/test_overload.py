@@ -15,18 +15,16 @@ import logging
 import os
 import re
 import socket
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
+from urllib.parse import urlsplit
 
 import httpx
 import pytest
 import uavplan
-from conftest import wait_until_healthy
 from fastapi.testclient import TestClient
 from uavplan import scenarios
 from uavplan.service import app as app_module
@@ -34,7 +32,7 @@ from uavplan.service import schemas
 from uavplan.service.app import create_app
 from uavplan.service.settings import Settings
 
-from bench.load import stop_server
+from bench.load import start_server, stop_server
 
 PAPER = scenarios.paper_random(1)
 BASE = {
@@ -423,22 +421,12 @@ def test_the_service_bounds_its_guide_cache_by_the_setting_and_reports_it() -> N
 # --- #7 slow clients (a real uvicorn) -------------------------------------------------------
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _serve(settings: dict[str, str]) -> Iterator[tuple[str, int]]:
-    port = _free_port()
-    env = {**os.environ, **settings}
-    cmd = [sys.executable, "-m", "uavplan.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
-    proc = subprocess.Popen(
-        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
-    )
+    """A real ``uavplan serve`` (one worker) with ``settings`` in its environment, as its host and port."""
+    proc, url = start_server(1, settings)
     try:
-        wait_until_healthy(proc, f"http://127.0.0.1:{port}")
-        yield "127.0.0.1", port
+        parts = urlsplit(url)
+        yield parts.hostname or "127.0.0.1", parts.port or 80
     finally:
         stop_server(proc)
 
