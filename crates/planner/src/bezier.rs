@@ -130,7 +130,8 @@ impl QuadBezier {
         if end < best.0 {
             best = (end, 1.0);
         }
-        for t in cubic_roots_in_unit_interval(c3, c2, c1, c0) {
+        let (roots, n) = cubic_roots_in_unit_interval(c3, c2, c1, c0);
+        for &t in &roots[..n] {
             let d = self.point(t).norm();
             if d < best.0 {
                 best = (d, t);
@@ -138,6 +139,36 @@ impl QuadBezier {
         }
         best
     }
+}
+
+/// Closest point of the triangle (a, b, c) to the origin; zero if inside.
+/// A quadratic Bézier lies in the triangle of its control points, so the
+/// norm of this point bounds the curve's distance from the origin below.
+pub fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
+    let area = cross(&(p[1] - p[0]), &(p[2] - p[0]));
+    if area.abs() > 1e-12 {
+        let s = area.signum();
+        let inside = (0..3).all(|i| s * cross(&(p[(i + 1) % 3] - p[i]), &(-p[i])) >= 0.0);
+        if inside {
+            return Vec2::zeros();
+        }
+    }
+    let mut best = p[0];
+    for i in 0..3 {
+        let (a, b) = (p[i], p[(i + 1) % 3]);
+        let d = b - a;
+        let dd = d.norm_squared();
+        let t = if dd > 0.0 {
+            (-a.dot(&d) / dd).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q = a + d * t;
+        if q.norm_squared() < best.norm_squared() {
+            best = q;
+        }
+    }
+    best
 }
 
 /// Bernstein weights of degree 2 at t.
@@ -153,12 +184,23 @@ pub fn sub_curve_weights(u0: f64, u1: f64) -> [[f64; 3]; 3] {
     [blossom(u0, u0), blossom(u0, u1), blossom(u1, u1)]
 }
 
-/// Real roots in [0, 1] of c3 t³ + c2 t² + c1 t + c0. Robust by bracketing:
-/// the cubic is monotone between the roots of its derivative, so each sign
-/// change on such a piece holds exactly one root, found by bisection.
-fn cubic_roots_in_unit_interval(c3: f64, c2: f64, c1: f64, c0: f64) -> Vec<f64> {
+/// Real roots in [0, 1] of c3 t³ + c2 t² + c1 t + c0 (at most three; the
+/// rest of the array is unused). Robust by bracketing: the cubic is monotone
+/// between the roots of its derivative, so each sign change on such a piece
+/// holds exactly one root, found by Newton's method kept inside the
+/// bracket (`root_in_bracket`). Fixed arrays, no allocation: the exact check
+/// calls this for every segment and obstacle pair.
+fn cubic_roots_in_unit_interval(c3: f64, c2: f64, c1: f64, c0: f64) -> ([f64; 3], usize) {
     let f = |t: f64| ((c3 * t + c2) * t + c1) * t + c0;
-    let mut breaks = vec![0.0];
+    let df = |t: f64| (3.0 * c3 * t + 2.0 * c2) * t + c1;
+    let mut breaks = [0.0; 4];
+    let mut n_breaks = 1;
+    let mut add_break = |r: f64| {
+        if r > 0.0 && r < 1.0 {
+            breaks[n_breaks] = r;
+            n_breaks += 1;
+        }
+    };
     // f'(t) = 3c3 t² + 2c2 t + c1
     let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, c1);
     let scale = qa.abs().max(qb.abs()).max(qc.abs());
@@ -168,46 +210,70 @@ fn cubic_roots_in_unit_interval(c3: f64, c2: f64, c1: f64, c0: f64) -> Vec<f64> 
             if disc >= 0.0 {
                 let sq = disc.sqrt();
                 let q = -0.5 * (qb + qb.signum() * sq);
-                let mut roots = vec![];
                 if q != 0.0 {
-                    roots.push(q / qa);
-                    roots.push(qc / q);
+                    let (r1, r2) = (q / qa, qc / q);
+                    add_break(r1.min(r2));
+                    add_break(r1.max(r2));
                 } else {
-                    roots.push(0.0);
+                    add_break(0.0);
                 }
-                roots.sort_by(|x, y| x.total_cmp(y));
-                breaks.extend(roots.into_iter().filter(|r| *r > 0.0 && *r < 1.0));
             }
         } else if qb.abs() > 0.0 {
-            let r = -qc / qb;
-            if r > 0.0 && r < 1.0 {
-                breaks.push(r);
-            }
+            add_break(-qc / qb);
         }
     }
-    breaks.push(1.0);
-    let mut out = Vec::new();
-    for w in breaks.windows(2) {
-        let (mut lo, mut hi) = (w[0], w[1]);
+    breaks[n_breaks] = 1.0;
+    n_breaks += 1;
+    let mut out = [0.0; 3];
+    let mut n = 0;
+    for w in breaks[..n_breaks].windows(2) {
+        let (lo, hi) = (w[0], w[1]);
         let (flo, fhi) = (f(lo), f(hi));
         if flo == 0.0 {
-            out.push(lo);
-            continue;
+            out[n] = lo;
+            n += 1;
+        } else if flo.signum() != fhi.signum() {
+            out[n] = root_in_bracket(f, df, lo, hi, flo);
+            n += 1;
         }
-        if flo.signum() == fhi.signum() {
-            continue;
-        }
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if f(mid).signum() == flo.signum() {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        out.push(0.5 * (lo + hi));
     }
-    out
+    (out, n)
+}
+
+/// The root of `f` in [lo, hi], where f(lo) = `flo` and f(hi) has the other
+/// sign: Newton steps from the middle, each one that would leave the
+/// bracket replaced by bisection, so the bracket shrinks every step and
+/// the root converges to the last bits.
+fn root_in_bracket(
+    f: impl Fn(f64) -> f64,
+    df: impl Fn(f64) -> f64,
+    mut lo: f64,
+    mut hi: f64,
+    flo: f64,
+) -> f64 {
+    let mut t = 0.5 * (lo + hi);
+    for _ in 0..100 {
+        let ft = f(t);
+        if ft == 0.0 {
+            break;
+        }
+        if ft.signum() == flo.signum() {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        let newton = t - ft / df(t);
+        let next = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - t).abs() <= 4.0 * f64::EPSILON * t.abs().max(f64::MIN_POSITIVE) {
+            return next;
+        }
+        t = next;
+    }
+    t
 }
 
 #[cfg(test)]

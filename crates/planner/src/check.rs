@@ -3,7 +3,7 @@
 //! quadrature, curvature by its closed-form maximum, clearance by the exact
 //! closest approach in each obstacle's moving frame.
 
-use crate::bezier::QuadBezier;
+use crate::bezier::{triangle_closest_to_origin, QuadBezier};
 use crate::keepout::Keepout;
 use crate::limits::Limits;
 use crate::obstacles::Obstacle;
@@ -187,7 +187,17 @@ pub fn check_chain(
         check_shape(i, c, limits, exempt, tol, &mut violations);
         let t0 = start_time + i as f64 * dt;
         for (j, o) in obstacles.iter().enumerate() {
-            let clearance = o.clearance(c, t0, dt);
+            let rel = o.relative_curve(c, t0, dt);
+            // The curve lies in its control points' triangle. A triangle
+            // that clears the circle by more than the tolerance and the
+            // least clearance so far can change neither the verdict nor
+            // the minimum, so the exact closest approach (a cubic's roots)
+            // is skipped; the 1e-9 m covers the bound's rounding.
+            let bound = triangle_closest_to_origin(&rel.p).norm() - o.radius;
+            if bound > min_clearance.max(tol.clearance) + 1e-9 {
+                continue;
+            }
+            let clearance = rel.closest_to_origin().0 - o.radius;
             min_clearance = min_clearance.min(clearance);
             if clearance < tol.clearance {
                 violations.push(Violation::Collision {

@@ -6,11 +6,9 @@
 //! radius at the sub-curve's end, its largest there.
 
 use super::kind::{ConstraintKind, Context, Iterate, Tally, Trial};
-use super::obstacles::{
-    hull_normal, largest_move, triangle_closest_to_origin, HullRows, Obstacles,
-};
+use super::obstacles::{hull_normal, largest_move, HullRows, Obstacles};
 use super::subproblem::Subproblem;
-use crate::bezier::{sub_curve_weights, QuadBezier};
+use crate::bezier::{sub_curve_weights, triangle_closest_to_origin, QuadBezier};
 use crate::keepout::Keepout;
 
 pub(super) struct Keepouts {

@@ -112,8 +112,12 @@ pub struct ScpSettings {
     /// next start is cheaper than the remaining iterations. Zero never.
     pub stall_steps: usize,
     /// The early stop also waits until a step's predicted decrease is below
-    /// this (scaled merit units): a step that still had much to gain has
-    /// not settled.
+    /// this (scaled merit units). The default, ∞, settles on the first
+    /// accepted iterate that passes the exact check: waiting for a small
+    /// step (0.1 before) cost a median window two to three more solves,
+    /// and the next window carries the optimisation on anyway; on the
+    /// tuning fields it changed no arrival and the mean objective by a few
+    /// per cent either way.
     pub early_tolerance: f64,
     /// An iterate the exact check rejects, but whose violation (metres, as
     /// the merit prices it) is below this, gets one polishing step inside a
@@ -144,7 +148,7 @@ impl Default for ScpSettings {
             backup_weight: 0.5,
             early_accept_after: 1,
             stall_steps: 3,
-            early_tolerance: 0.1,
+            early_tolerance: f64::INFINITY,
             polish_below: 1e-2,
             polish_trust: 0.05,
         }

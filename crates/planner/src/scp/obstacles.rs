@@ -6,7 +6,7 @@
 use super::chain::dot_coeffs;
 use super::kind::{ConstraintKind, Context, Iterate, Tally, Trial};
 use super::subproblem::Subproblem;
-use crate::bezier::{cross, sub_curve_weights, QuadBezier, Vec2};
+use crate::bezier::{sub_curve_weights, triangle_closest_to_origin, QuadBezier, Vec2};
 use crate::obstacles::Obstacle;
 
 pub(super) struct Obstacles {
@@ -74,33 +74,6 @@ pub(super) fn largest_move(curves: &[QuadBezier], at: &Iterate) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Closest point of the triangle (a, b, c) to the origin; zero if inside.
-pub(super) fn triangle_closest_to_origin(p: &[Vec2; 3]) -> Vec2 {
-    let area = cross(&(p[1] - p[0]), &(p[2] - p[0]));
-    if area.abs() > 1e-12 {
-        let s = area.signum();
-        let inside = (0..3).all(|i| s * cross(&(p[(i + 1) % 3] - p[i]), &(-p[i])) >= 0.0);
-        if inside {
-            return Vec2::zeros();
-        }
-    }
-    let mut best = p[0];
-    for i in 0..3 {
-        let (a, b) = (p[i], p[(i + 1) % 3]);
-        let d = b - a;
-        let dd = d.norm_squared();
-        let t = if dd > 0.0 {
-            (-a.dot(&d) / dd).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let q = a + d * t;
-        if q.norm_squared() < best.norm_squared() {
-            best = q;
-        }
-    }
-    best
-}
 
 /// The half-plane's normal: from the circle's centre to the hull's closest
 /// point, or, with the centre inside the hull, to the sub-curve's closest
