@@ -696,10 +696,22 @@ fn what_a_window_commits_to_lies_inside_what_it_has_sensed_even_with_a_short_sen
 fn a_window_with_a_plan_to_fly_on_stops_at_its_solve_budget_and_one_without_does_not() {
     // Every window after the first has a commitment to fly on, so its
     // budget binds; the first has none and is bounded by its deadline alone.
-    let s = Scenario::paper_random(8);
-    let mut mission = s.mission();
-    mission.config.solve_budget = 2;
-    let result = plan_mission(&mission, None).expect("valid");
+    // Most first windows settle in one or two solves, so the test looks for
+    // a field whose first window took more: were the first bound, none
+    // would.
+    let budgeted = |s: &Scenario| {
+        let mut mission = s.mission();
+        mission.config.solve_budget = 2;
+        plan_mission(&mission, None).expect("valid")
+    };
+    let (s, result) = (1..=40)
+        .map(Scenario::paper_random)
+        .map(|s| {
+            let r = budgeted(&s);
+            (s, r)
+        })
+        .find(|(_, r)| r.windows[0].stats.solves > 2)
+        .expect("a first window that took more than its budget of 2 solves");
     assert_flown_and_left_safe(&result, &s);
     assert_ne!(
         result.status,
@@ -707,8 +719,6 @@ fn a_window_with_a_plan_to_fly_on_stops_at_its_solve_budget_and_one_without_does
         "{:?}",
         result.reason
     );
-    let first = result.windows[0].stats.solves;
-    assert!(first > 2, "the first window took {first} solves");
     for w in &result.windows[1..] {
         assert!(
             w.stats.solves <= 2,
