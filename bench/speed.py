@@ -5,9 +5,11 @@ Runs the core's ``safety`` example (``crates/planner/examples/safety.rs``) on on
 before the budget) and once at the default, on the same held-out fields in the same run. Each
 flown path and the backup it ends on is re-checked exactly by that example against every
 obstacle of its mission. With ``--profile`` it also samples the default run with ``perf`` and
-tabulates the hottest functions. Writes ``docs/speed.md``:
+tabulates the hottest functions. With ``--baseline REV`` it also builds the same example at git
+revision REV (in a temporary worktree) and runs it at its default budget beside this one, set by
+set, so the before/after ratios share the machine's load. Writes ``docs/speed.md``:
 
-    python -m bench.speed --markdown docs/speed.md --profile
+    python -m bench.speed --markdown docs/speed.md --profile --baseline REV
 """
 
 from __future__ import annotations
@@ -46,9 +48,24 @@ def pinned(cmd: list[str]) -> list[str]:
     return ["taskset", "-c", "0", *cmd] if shutil.which("taskset") else cmd
 
 
-def run_set(name: str, count: int, first: int, budget: int) -> list[dict[str, Any]]:
-    env = {**os.environ, "SAFETY_JSON": "1", "SAFETY_BUDGET": str(budget)}
-    args = [str(EXAMPLE), name] + ([str(count), str(first)] if count else [])
+def build_baseline(rev: str, into: Path) -> Path:
+    """The ``safety`` example as of git revision ``rev``, built in a worktree under ``into``."""
+    tree = into / "tree"
+    subprocess.run(["git", "worktree", "add", "--detach", "-q", str(tree), rev], cwd=ROOT, check=True)
+    env = {**os.environ, "CARGO_TARGET_DIR": str(into / "target")}
+    build_cmd = ["cargo", "build", "--release", "--quiet", "--example", "safety"]
+    subprocess.run(build_cmd, cwd=tree, env=env, check=True)
+    return into / "target" / "release" / "examples" / "safety"
+
+
+def run_set(
+    name: str, count: int, first: int, budget: int | None, example: Path = EXAMPLE
+) -> list[dict[str, Any]]:
+    """The example's records on one set; ``budget`` None keeps the example's own default."""
+    env = {**os.environ, "SAFETY_JSON": "1"}
+    if budget is not None:
+        env["SAFETY_BUDGET"] = str(budget)
+    args = [str(example), name] + ([str(count), str(first)] if count else [])
     out = subprocess.run(pinned(args), env=env, capture_output=True, text=True, check=True).stdout
     return [json.loads(line[5:]) for line in out.splitlines() if line.startswith("JSON ")]
 
@@ -103,10 +120,19 @@ def bucket(n: int) -> str:
     return str(hi) if hi <= 2 else f"{hi // 2 + 1}–{hi}"
 
 
-def markdown(runs: list[dict[str, Any]], prof: list[tuple[float, str]], args: argparse.Namespace) -> str:
+def markdown(
+    runs: list[dict[str, Any]],
+    prof: list[tuple[float, str]],
+    args: argparse.Namespace,
+    baseline: list[dict[str, Any]] | None = None,
+) -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT)
     default = uavplan.defaults()["solve_budget"]
-    command = "python -m bench.speed --markdown docs/speed.md" + (" --profile" if prof else "")
+    command = (
+        "python -m bench.speed --markdown docs/speed.md"
+        + (" --profile" if prof else "")
+        + (f" --baseline {args.baseline}" if baseline else "")
+    )
     lines = [
         "# Window speed and the solve budget",
         "",
@@ -139,6 +165,8 @@ def markdown(runs: list[dict[str, Any]], prof: list[tuple[float, str]], args: ar
             f"{sum(r['solves']) / r['windows']:.1f} | {r['objective_sum_arrived'] / max(arrived, 1):.2f} |"
         )
     lines += bar_lines(runs, default)
+    if baseline:
+        lines += baseline_lines(runs, baseline, args.baseline, default)
     lines += histogram_lines(runs)
     if prof:
         lines += profile_lines(prof, args)
@@ -154,6 +182,45 @@ def bar_lines(runs: list[dict[str, Any]], default: int) -> list[str]:
             for k, v in BAR.items()
         ]
         out.append(f"- {r['objective']}: " + ", ".join(verdicts))
+    return out
+
+
+def baseline_lines(
+    runs: list[dict[str, Any]], baseline: list[dict[str, Any]], rev: str, default: int
+) -> list[str]:
+    """This planner at its default budget against the baseline revision at its own, set by set."""
+    out = [
+        "",
+        f"## Against `{rev}`, in the same run",
+        "",
+        f"The `safety` example built at `{rev}` ran at its own default budget on the same fields, each "
+        "set just before this planner's default run, on the same core. A ratio is this planner's figure "
+        "over the baseline's.",
+        "",
+        "| set | objective | arrived, before → now | violations, before → now "
+        "| solves / window, before → now | p50 ms, before → now (ratio) "
+        "| p99 ms, before → now (ratio) | max ms, before → now (ratio) "
+        "| mean objective (arrived), before → now |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    now = {(r["set"], r["objective"]): r for r in runs if r["solve_budget"] == default}
+    for b in baseline:
+        r = now.get((b["set"], b["objective"]))
+        if r is None:
+            continue
+
+        def cell(k: str, b: dict[str, Any] = b, r: dict[str, Any] = r) -> str:
+            was, new = b["window_ms"][k], r["window_ms"][k]
+            return f"{was:.2f} → {new:.2f} ({new / was:.2f})"
+
+        arrived = [x["statuses"].get("ReachedGoal", 0) for x in (b, r)]
+        solves = [sum(x["solves"]) / x["windows"] for x in (b, r)]
+        mean = [x["objective_sum_arrived"] / max(a, 1) for x, a in zip((b, r), arrived, strict=True)]
+        out.append(
+            f"| {r['set']} | {r['objective']} | {arrived[0]} → {arrived[1]} of {r['missions']} | "
+            f"{b['violations']} → {r['violations']} | {solves[0]:.1f} → {solves[1]:.1f} | "
+            f"{cell('p50')} | {cell('p99')} | {cell('max')} | {mean[0]:.2f} → {mean[1]:.2f} |"
+        )
     return out
 
 
@@ -178,9 +245,9 @@ def histogram_lines(runs: list[dict[str, Any]]) -> list[str]:
 
 
 def profile_lines(prof: list[tuple[float, str]], args: argparse.Namespace) -> list[str]:
-    by_area: Counter[str] = Counter()
+    by_area: dict[str, float] = {}
     for share, symbol in prof:
-        by_area[area(symbol)] += share
+        by_area[area(symbol)] = by_area.get(area(symbol), 0.0) + share
     out = [
         "",
         "## Where a window's time goes",
@@ -190,7 +257,7 @@ def profile_lines(prof: list[tuple[float, str]], args: argparse.Namespace) -> li
         "",
         "| part | share of samples |",
         "| --- | --- |",
-        *(f"| {name} | {share:.1f}% |" for name, share in by_area.most_common()),
+        *(f"| {name} | {share:.1f}% |" for name, share in sorted(by_area.items(), key=lambda kv: -kv[1])),
         "",
         "| function | share |",
         "| --- | --- |",
@@ -206,14 +273,24 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profile", action="store_true", help="also sample the default planner with perf")
     p.add_argument("--profile-count", type=int, default=30)
     p.add_argument("--profile-first", type=int, default=60001)
+    p.add_argument("--baseline", default=None, help="also run the example as of this git revision, beside")
     args = p.parse_args(argv)
     build()
     default = uavplan.defaults()["solve_budget"]
-    runs = [
-        r for name, count, first in SETS for b in (UNBOUNDED, default) for r in run_set(name, count, first, b)
-    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        before = build_baseline(args.baseline, Path(tmp)) if args.baseline else None
+        runs, baseline = [], []
+        try:
+            for name, count, first in SETS:
+                runs += run_set(name, count, first, UNBOUNDED)
+                if before:
+                    baseline += run_set(name, count, first, None, before)
+                runs += run_set(name, count, first, default)
+        finally:
+            if before:
+                subprocess.run(["git", "worktree", "remove", "--force", f"{tmp}/tree"], cwd=ROOT, check=False)
     prof = profile(args.profile_count, args.profile_first) if args.profile and shutil.which("perf") else []
-    text = markdown(runs, prof, args)
+    text = markdown(runs, prof, args, baseline or None)
     print(text)
     if args.markdown:
         Path(args.markdown).write_text(text)
