@@ -5,8 +5,9 @@
 //!
 //! `cargo run --release --example safety -- [set: paper|dense|traps|narrow] [count] [first seed]`
 //!
-//! SAFETY_BACKUP, SAFETY_INST (0 or 1), SAFETY_WEIGHT (backup steering) and
-//! SAFETY_TAIL (viability tail) override the defaults; SAFETY_OBJ picks one
+//! SAFETY_BACKUP, SAFETY_INST (0 or 1), SAFETY_WEIGHT (backup steering),
+//! SAFETY_TAIL (viability tail) and SAFETY_KEEP (0 or 1: keep a warm start
+//! that still verifies) override the defaults; SAFETY_OBJ picks one
 //! objective. SAFETY_FK=1 also plans every field with full knowledge, for
 //! each objective, and counts the fields where a receding objective
 //! arrived and full knowledge did not.
@@ -200,6 +201,9 @@ fn configured(sc: &Scenario, objective: Objective) -> Mission {
     }
     if let Some(t) = env("SAFETY_TAIL") {
         mission.config.viability_tail = t as usize;
+    }
+    if let Some(k) = env("SAFETY_KEEP") {
+        mission.config.scp.keep_feasible_warm_start = k > 0.0;
     }
     if let Some(b) = env("SAFETY_BUDGET") {
         mission.config.solve_budget = b as usize;

@@ -576,6 +576,7 @@ fn real_time_iteration_solves_less_and_stays_safe() {
         let early = s.mission();
         let mut converged = s.mission();
         converged.config.scp.early_accept_after = 0;
+        converged.config.scp.keep_feasible_warm_start = false;
         let mut solves = Vec::new();
         for mission in [early, converged] {
             let result = plan_mission(&mission, None).expect("a valid scenario");
@@ -593,6 +594,76 @@ fn real_time_iteration_solves_less_and_stays_safe() {
         totals[1] += solves[1];
     }
     assert!(totals[0] < totals[1], "{totals:?}");
+}
+
+/// The window after `plan`'s first segment, as a mission steps it: from
+/// that segment's end, with the rest of the plan as the warm start.
+fn next_window<'a>(first: &WindowRequest<'a>, plan: &'a WindowPlan, dt: f64) -> WindowRequest<'a> {
+    let flown = plan.segments[0].curve;
+    WindowRequest {
+        state: State {
+            position: flown.p[2],
+            velocity: Some(flown.derivative(1.0) / dt),
+            time: first.state.time + dt,
+        },
+        warm_start: Some(&plan.segments[1..]),
+        ..*first
+    }
+}
+
+#[test]
+fn a_window_whose_warm_start_still_verifies_keeps_it_without_a_solve() {
+    // Open fields: the previous plan, shifted and extended by a segment,
+    // often still clears everything in view and has a backup. The window
+    // then answers it unchanged, with no solve; with the setting off the
+    // same window solves. Either answer passes the dense verifier.
+    let mut kept = 0;
+    for seed in 1..=12 {
+        let s = Scenario::paper_random(seed);
+        let field = s.field();
+        let config = s.config();
+        let dt = config.limits.segment_time;
+        let first = window_to_the_goal(&field, &config, Vec2::zeros(), Vec2::new(8.0, 8.0));
+        // A first window from the corner without a guide can find nothing
+        // (then the field says nothing about keeping a warm start).
+        let Ok(plan) = plan_window(&first) else {
+            continue;
+        };
+        let req = next_window(&first, &plan, dt);
+        let next = plan_window(&req).expect("a second plan");
+        let verified = |plan: &WindowPlan| {
+            let report = common::verify(&committed(plan), &all_obstacles(&s), &s.limits, false);
+            assert!(report.violations.is_empty(), "{:?}", report.violations);
+        };
+        verified(&next);
+        if next.stats.solves > 0 {
+            continue;
+        }
+        kept += 1;
+        assert_eq!(next.winning_start, planner::horizon::StartKind::Previous);
+        assert!(next.backup.is_some(), "kept only with a verified backup");
+        for (now, before) in next.segments.iter().zip(&plan.segments[1..]) {
+            assert_eq!(now.curve, before.curve, "the warm start answered unchanged");
+        }
+        let off = PlannerConfig {
+            scp: planner::scp::ScpSettings {
+                keep_feasible_warm_start: false,
+                ..config.scp
+            },
+            ..config
+        };
+        let solved = plan_window(&WindowRequest {
+            config: &off,
+            ..req
+        })
+        .expect("a plan");
+        assert!(solved.stats.solves >= 1);
+        verified(&solved);
+    }
+    assert!(
+        kept >= 2,
+        "only {kept} of 12 second windows kept their warm start"
+    );
 }
 
 #[test]

@@ -132,7 +132,10 @@ impl<'a> Search<'a> {
                 self.budget_spent = true;
                 return;
             }
-            let (outcome, backup) = self.run(problem, z0);
+            let (outcome, backup) = match self.taken_as_is(problem, kind, &z0) {
+                Some(taken) => taken,
+                None => self.run(problem, z0),
+            };
             self.stats.absorb(&outcome.stats);
             // A receding plan without a verified backup is not one to fly.
             let feasible = outcome.verdict.is_feasible()
@@ -176,6 +179,40 @@ impl<'a> Search<'a> {
                 }
             }
         }
+    }
+
+    /// The warm start itself, without a solve, when it already passes the
+    /// exact check and has a verified backup: the previous window's plan,
+    /// shifted, with one segment appended (`ScpSettings::keep_feasible_warm_start`).
+    /// Only where plans carry backups, so the paper's method (backups off)
+    /// still optimises every window.
+    fn taken_as_is(
+        &self,
+        problem: &WindowProblem,
+        kind: StartKind,
+        z0: &[f64],
+    ) -> Option<(ScpOutcome, Option<Backup>)> {
+        if !problem.settings.keep_feasible_warm_start
+            || kind != StartKind::Previous
+            || problem.terminal
+            || self.backup.is_none()
+        {
+            return None;
+        }
+        let curves = problem.curves(z0);
+        let verdict = problem.verify(&curves);
+        if !verdict.is_feasible() {
+            return None;
+        }
+        let backup = self.backup_after(problem, &curves)?;
+        let outcome = ScpOutcome {
+            objective: problem.exact_objective(&curves),
+            z: z0.to_vec(),
+            curves,
+            verdict,
+            stats: ScpStats::default(),
+        };
+        Some((outcome, Some(backup)))
     }
 
     /// One SCP run from `z0`, and the verified backup of its plan. With

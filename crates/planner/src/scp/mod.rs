@@ -119,6 +119,15 @@ pub struct ScpSettings {
     /// tuning fields it changed no arrival and the mean objective by a few
     /// per cent either way.
     pub early_tolerance: f64,
+    /// A receding window that must carry a backup takes its warm start (the
+    /// previous plan shifted, one segment appended) without a solve when
+    /// that already passes the exact check and has a verified backup: the
+    /// zero-iteration case of real-time iteration. The next window that
+    /// solves carries the optimisation on. On the tuning fields it took a
+    /// fifth to a quarter of the windows with no arrival lost and the mean
+    /// objective within a per cent on paper and dense fields; one trap
+    /// (the baffle) took a longer way round.
+    pub keep_feasible_warm_start: bool,
     /// An iterate the exact check rejects, but whose violation (metres, as
     /// the merit prices it) is below this, gets one polishing step inside a
     /// trust region of `polish_trust` (see `Solver::polish`). Zero never.
@@ -149,6 +158,7 @@ impl Default for ScpSettings {
             early_accept_after: 1,
             stall_steps: 3,
             early_tolerance: f64::INFINITY,
+            keep_feasible_warm_start: true,
             polish_below: 1e-2,
             polish_trust: 0.05,
         }
