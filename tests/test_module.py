@@ -322,14 +322,16 @@ CHANNEL = {
 
 
 def _s_bend() -> dict:
-    """Two walls of overlapping r = 3 circles (every 4 m, x = -60..60) at y = 50 and 57, each with a
+    """Two walls of overlapping r = 3 circles (every 4 m, x = -120..120) at y = 50 and 57, each with a
     2 m gap (one circle left out: x = 0 in the first, x = 24 in the second). The point-mass guide
     threads the gaps along the 1 m slot between the walls; an aircraft with a 5 m turn radius
     cannot turn from a gap 6 m deep into that slot, so it must stall in front of the first wall
-    until the stuck detector gives that corridor up and the guide leads round a wall's end."""
+    until the stuck detector gives that corridor up and the guide leads round a wall's end. (With
+    walls half as long, windows that settle on their first feasible iterate head for a wall's end
+    before the mission stalls, and nothing is rerouted.)"""
 
     def wall(y: float, gap_x: float) -> list[dict]:
-        return [{"center": [float(x), y], "radius": 3.0} for x in range(-60, 61, 4) if x != gap_x]
+        return [{"center": [float(x), y], "radius": 3.0} for x in range(-120, 121, 4) if x != gap_x]
 
     # The settings the field was built for: without backups, with a one-segment viability tail and
     # mean-speed limits. Under today's defaults the windows keep room for a backup, never commit
@@ -396,8 +398,7 @@ def test_room_to_hold_and_reroutes_are_reported(guidance):
     assert type(m["reroutes"]) is int and m["reroutes"] == 0
     if guidance == "shortest_path":
         # In front of the S-bend the guide's corridor is unflyable: when windows search to the
-        # end, the detector must fire. (At the default solve budget the windows there run out of
-        # solves and fly on along their backups instead, and the mission arrives another way.)
+        # end, the detector must fire. At the default solve budget the mission must arrive too.
         bend = uavplan.plan_mission({**_s_bend(), "solve_budget": 10_000}).to_dict()
         assert 1 <= bend["reroutes"] <= 3, bend["status"]
         assert uavplan.plan_mission(_s_bend()).to_dict()["status"] == "reached_goal"
