@@ -7,9 +7,11 @@ flown path and the backup it ends on is re-checked exactly by that example again
 obstacle of its mission. With ``--profile`` it also samples the default run with ``perf`` and
 tabulates the hottest functions. With ``--baseline REV`` it also builds the same example at git
 revision REV (in a temporary worktree) and runs it at its default budget beside this one, set by
-set, so the before/after ratios share the machine's load. Writes ``docs/speed.md``:
+set, so the before/after ratios share the machine's load. With ``--slsqp N`` it also flies the
+faithful SLSQP re-implementation of the paper (``bench.slsqp_baseline``) and this planner on N
+held-out paper fields in one process on one core, window by window. Writes ``docs/speed.md``:
 
-    python -m bench.speed --markdown docs/speed.md --profile --baseline REV
+    python -m bench.speed --markdown docs/speed.md --profile --baseline REV --slsqp 5
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import json
 import os
 import platform
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -35,6 +38,8 @@ EXAMPLE = ROOT / "target" / "release" / "examples" / "safety"
 UNBOUNDED = 10_000
 #: The issue's per-window bar, ms.
 BAR = {"p50": 0.5, "p99": 5.0, "max": 20.0}
+#: The first held-out paper field of the SLSQP comparison.
+SLSQP_FIRST = 60001
 #: Held-out sets (never tuned on), as the example names them.
 SETS = [("paper", 100, 60001), ("dense", 20, 61001), ("narrow", 0, 0), ("traps", 0, 0)]
 
@@ -103,6 +108,65 @@ def profile(count: int, first: int) -> list[tuple[float, str]]:
     return rows
 
 
+def slsqp_side_by_side(count: int, first: int) -> dict[str, list[float]]:
+    """Window wall times, ms, of the faithful SLSQP baseline and of this planner (at its defaults,
+    and with the paper's flight model that the baseline flies) on the same paper fields, length
+    objective, alternating field by field in this process, pinned to one core."""
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    from bench.slsqp_baseline import BaselineConfig
+    from bench.slsqp_baseline import plan_mission as slsqp_plan_mission
+    from bench.studies_core import PAPER_MODEL_GUIDANCE, scenario
+
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {0})
+    times: dict[str, list[float]] = {
+        "SLSQP, the paper's method": [],
+        "uavplan, defaults": [],
+        "uavplan, paper model": [],
+    }
+    for seed in range(first, first + count):
+        # This planner at its default start policy (the first feasible start), as the service runs.
+        policy = uavplan.defaults()["start_policy"]
+        paper_doc = scenario("paper", seed, "length", policy, guidance=PAPER_MODEL_GUIDANCE)
+        baseline = slsqp_plan_mission(paper_doc, BaselineConfig())
+        times["SLSQP, the paper's method"] += [w["wall_time_s"] * 1e3 for w in baseline["windows"]]
+        for label, doc in (
+            ("uavplan, defaults", scenario("paper", seed, "length", policy)),
+            ("uavplan, paper model", paper_doc),
+        ):
+            times[label] += [w["wall_time_ms"] for w in uavplan.plan_mission(doc).to_dict()["windows"]]
+    return times
+
+
+def slsqp_lines(times: dict[str, list[float]], first: int, count: int) -> list[str]:
+    def q(v: list[float], p: float) -> float:
+        v = sorted(v)
+        return v[int((len(v) - 1) * p)]
+
+    base = statistics.median(times["SLSQP, the paper's method"])
+    out = [
+        "",
+        "## Against the faithful SLSQP baseline, side by side",
+        "",
+        f"Paper fields {first}–{first + count - 1}, length objective, every window of each mission, the "
+        "baseline and this planner alternating field by field in one process on one core. The baseline "
+        "is `bench/slsqp_baseline.py` (SLSQP with analytic gradients, the paper's three starts, 21 samples "
+        "per segment); it flies the paper's flight model (mean speeds per segment, no backups), which the "
+        "last row gives this planner too. A window's time is its wall time in the core (this planner) or "
+        "in the Python solve (the baseline). *ratio* is the baseline's median over the row's.",
+        "",
+        "| planner | windows | p50 ms | p99 ms | max ms | ratio of medians |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for label, v in times.items():
+        med = statistics.median(v)
+        out.append(
+            f"| {label} | {len(v)} | {med:.2f} | {q(v, 0.99):.2f} | {max(v):.2f} | {base / med:.0f}× |"
+        )
+    return out
+
+
 def area(symbol: str) -> str:
     """Which part of the planner a function belongs to."""
     if symbol.startswith(("clarabel::qdldl", "amd::")) or "QDLDL" in symbol or "LDL" in symbol:
@@ -125,6 +189,7 @@ def markdown(
     prof: list[tuple[float, str]],
     args: argparse.Namespace,
     baseline: list[dict[str, Any]] | None = None,
+    slsqp: dict[str, list[float]] | None = None,
 ) -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT)
     default = uavplan.defaults()["solve_budget"]
@@ -132,6 +197,7 @@ def markdown(
         "python -m bench.speed --markdown docs/speed.md"
         + (" --profile" if prof else "")
         + (f" --baseline {args.baseline}" if baseline else "")
+        + (f" --slsqp {args.slsqp}" if slsqp else "")
     )
     lines = [
         "# Window speed and the solve budget",
@@ -167,6 +233,8 @@ def markdown(
     lines += bar_lines(runs, default)
     if baseline:
         lines += baseline_lines(runs, baseline, args.baseline, default)
+    if slsqp:
+        lines += slsqp_lines(slsqp, SLSQP_FIRST, args.slsqp)
     lines += histogram_lines(runs)
     if prof:
         lines += profile_lines(prof, args)
@@ -274,6 +342,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profile-count", type=int, default=30)
     p.add_argument("--profile-first", type=int, default=60001)
     p.add_argument("--baseline", default=None, help="also run the example as of this git revision, beside")
+    p.add_argument(
+        "--slsqp", type=int, default=0, help="also fly the SLSQP baseline on this many paper fields"
+    )
     args = p.parse_args(argv)
     build()
     default = uavplan.defaults()["solve_budget"]
@@ -290,7 +361,8 @@ def main(argv: list[str] | None = None) -> int:
             if before:
                 subprocess.run(["git", "worktree", "remove", "--force", f"{tmp}/tree"], cwd=ROOT, check=False)
     prof = profile(args.profile_count, args.profile_first) if args.profile and shutil.which("perf") else []
-    text = markdown(runs, prof, args, baseline or None)
+    slsqp = slsqp_side_by_side(args.slsqp, SLSQP_FIRST) if args.slsqp else None
+    text = markdown(runs, prof, args, baseline or None, slsqp)
     print(text)
     if args.markdown:
         Path(args.markdown).write_text(text)
