@@ -179,7 +179,10 @@ def area(symbol: str) -> str:
 
 
 def bucket(n: int) -> str:
-    hi = max(n, 1)
+    """Doubling buckets of a window's solve count; 0 is a window that kept its warm start."""
+    if n == 0:
+        return "0"
+    hi = n
     hi = 1 << (hi - 1).bit_length()
     return str(hi) if hi <= 2 else f"{hi // 2 + 1}–{hi}"
 
