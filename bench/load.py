@@ -268,6 +268,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--batch-clients", default="1,2,4", help="concurrency levels of the batches")
     p.add_argument("--batch-fields", type=int, default=20, help="paper fields the batches' windows come from")
+    p.add_argument(
+        "--first-field",
+        type=int,
+        default=1,
+        help="the first paper field of the requests (e.g. 60001, held out from tuning)",
+    )
     args = p.parse_args(argv)
 
     headers = {"X-API-Key": args.api_key} if args.api_key and args.url else {}
@@ -279,7 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for state in args.states.split(","):
             bodies = [
-                json.dumps(window(seed, args.policy, state, args.tail)).encode() for seed in range(1, 11)
+                json.dumps(window(seed, args.policy, state, args.tail)).encode()
+                for seed in range(args.first_field, args.first_field + 10)
             ]
             sections.append((state, measure(url, args, args.clients, bodies, headers, "/plan")))
         if args.batch:
@@ -309,8 +316,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def batches(args: argparse.Namespace) -> list[bytes]:
     """``POST /plan/batch`` bodies of ``args.batch`` mid-mission windows each, drawn in turn from
-    the first ``args.batch_fields`` paper fields' missions."""
-    windows = mid_mission_windows(range(1, args.batch_fields + 1), per_mission=8)
+    ``args.batch_fields`` paper fields' missions from ``args.first_field``."""
+    first = args.first_field
+    windows = mid_mission_windows(range(first, first + args.batch_fields), per_mission=8)
     k = args.batch
     rounds = [windows[i : i + k] for i in range(0, len(windows) - k + 1, k)] or [windows[:k]]
     return [json.dumps({"windows": batch}).encode() for batch in rounds]
@@ -332,11 +340,15 @@ def measure(
 
 
 STATE_NAMES = {
-    "start": "first windows of paper fields 1–10 (heading free, no warm start)",
-    "mid": "the window after four committed segments of paper fields 1–10, without a warm start",
-    "warm": "the fifth window of paper fields 1–10, with the previous answer as `warm_start` and "
+    "start": "first windows of paper fields {fields} (heading free, no warm start)",
+    "mid": "the window after four committed segments of paper fields {fields}, without a warm start",
+    "warm": "the fifth window of paper fields {fields}, with the previous answer as `warm_start` and "
     "`warm_start_backup`, as a client in flight sends it",
 }
+
+
+def fields(first: int, count: int) -> str:
+    return f"{first}–{first + count - 1}"
 
 
 def markdown(args: argparse.Namespace, sections: list[tuple[str, list[dict[str, Any]]]]) -> str:
@@ -373,7 +385,8 @@ def section(state: str, results: list[dict[str, Any]], args: argparse.Namespace)
         head = [
             f"## `POST /plan/batch`, {args.batch} mid-mission windows a batch",
             "",
-            f"Windows 2–9 of the missions of paper fields 1–{args.batch_fields}, each continuing the "
+            f"Windows 2–9 of the missions of paper fields {fields(args.first_field, args.batch_fields)}, "
+            "each continuing the "
             "previous answer as a client in flight does (`bench.load.mission_windows`), in batches "
             "of consecutive windows. *windows/s* counts the windows answered with a plan (`ok`, "
             "`deadline`, `continue` or `infeasible`), not error entries; *window statuses* counts all by "
@@ -394,7 +407,7 @@ def section(state: str, results: list[dict[str, Any]], args: argparse.Namespace)
     head = [
         f"## `POST /plan`, {state} windows",
         "",
-        f"Requests: {STATE_NAMES[state]}.",
+        f"Requests: {STATE_NAMES[state].format(fields=fields(args.first_field, 10))}.",
         "",
         "| clients | requests | req/s | p50 ms | p95 ms | p99 ms | healthz req/s | req/s / healthz "
         "| statuses |",
