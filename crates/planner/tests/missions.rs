@@ -767,7 +767,7 @@ fn what_a_window_commits_to_lies_inside_what_it_has_sensed_even_with_a_short_sen
 fn a_window_with_a_plan_to_fly_on_stops_at_its_solve_budget_and_one_without_does_not() {
     // Every window after the first has a commitment to fly on, so its
     // budget binds; the first has none and is bounded by its deadline alone.
-    // Most first windows settle in one or two solves, so the test looks for
+    // Many first windows settle within a budget of 2, so the test looks for
     // a field whose first window took more: were the first bound, none
     // would.
     let budgeted = |s: &Scenario| {

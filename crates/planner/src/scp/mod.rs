@@ -114,19 +114,17 @@ pub struct ScpSettings {
     /// The early stop also waits until a step's predicted decrease is below
     /// this (scaled merit units). The default, ∞, settles on the first
     /// accepted iterate that passes the exact check: waiting for a small
-    /// step (0.1 before) cost a median window two to three more solves,
-    /// and the next window carries the optimisation on anyway; on the
-    /// tuning fields it changed no arrival and the mean objective by a few
-    /// per cent either way.
+    /// step cost the median window several more solves, while the next
+    /// window carries the optimisation on anyway (`docs/speed.md` measures
+    /// the effect on arrivals and objective).
     pub early_tolerance: f64,
     /// A receding window that must carry a backup takes its warm start (the
     /// previous plan shifted, one segment appended) without a solve when
     /// that already passes the exact check and has a verified backup: the
     /// zero-iteration case of real-time iteration. The next window that
-    /// solves carries the optimisation on. On the tuning fields it took a
-    /// fifth to a quarter of the windows with no arrival lost and the mean
-    /// objective within a per cent on paper and dense fields; one trap
-    /// (the baffle) took a longer way round.
+    /// solves carries the optimisation on. The plan kept is no worse than
+    /// the one the aircraft already flies, but it is not improved either,
+    /// so a mission can settle on a longer way round than a solve would.
     pub keep_feasible_warm_start: bool,
     /// An iterate the exact check rejects, but whose violation (metres, as
     /// the merit prices it) is below this, gets one polishing step inside a
