@@ -1129,6 +1129,9 @@ def test_a_solve_budget_bounds_a_window_that_can_fly_on_and_is_validated(client:
         doc = client.post("/plan", json={**window, "solve_budget": 1}).json()
         assert doc["stats"]["solves"] <= 1, doc["stats"]
         assert doc["status"] in ("ok", "continue"), doc
+        # A window that flies on still reports the core's time on it, its solve included.
+        stats = doc["stats"]
+        assert 0 < stats["solve_time_ms"] and stats["solver_time_ms"] <= stats["solve_time_ms"]
         spent += doc["stats"]["solve_budget_spent"]
         report = verify_window(doc, window, check_start_time=False)
         assert report.ok, report.violations

@@ -489,6 +489,7 @@ pub fn run_window(
         solves_left: (!warm_backup.is_empty()).then_some(config.solve_budget),
         resume_after: 0,
     };
+    let began = Instant::now();
     match plan_window_accounted(&req) {
         Ok(plan) => Ok(WindowResponseDoc::from_plan(&plan)),
         // Bad input is refused, never answered by flying on.
@@ -500,18 +501,20 @@ pub fn run_window(
         ) => Err(failure.error),
         Err(failure) => {
             let committed = [&warm[..], &warm_backup[..]].concat();
-            continue_answer(&req, &committed, &failure).ok_or(failure.error)
+            continue_answer(&req, &committed, &failure, began).ok_or(failure.error)
         }
     }
 }
 
 /// The `continue` answer: the previous plan and backup, flown on from the
 /// request's state, when they still verify against what is in view; a lap
-/// is added when the backup would run out of one.
+/// is added when the backup would run out of one. Its `solve_time_ms` is
+/// the core's time since `began`: the failed search and this check.
 fn continue_answer(
     req: &WindowRequest,
     committed: &[Segment],
     failure: &WindowFailure,
+    began: Instant,
 ) -> Option<WindowResponseDoc> {
     let config = req.config;
     let lap = closed_lap(committed).unwrap_or(0);
@@ -569,7 +572,7 @@ fn continue_answer(
             starts_feasible: 0,
             winning_start: None,
             obstacles_in_view: failure.obstacles_in_view,
-            solve_time_ms: 0.0,
+            solve_time_ms: began.elapsed().as_secs_f64() * 1e3,
             solver_time_ms: failure.stats.solver_ms,
             solve_budget_spent: failure.resume_after.is_some(),
         },
