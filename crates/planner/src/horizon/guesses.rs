@@ -262,6 +262,21 @@ pub(super) fn fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Ve
     out
 }
 
+/// The fan's guesses, those nearest to meeting the limits first (a stable
+/// sort on `violation_extent`), for a window's own rescue: the fan is
+/// searched for feasibility only, and a guess that starts nearer to it
+/// needs fewer solves to get there, so the solve budget reaches more of the
+/// rescues that can succeed. A carried-on rescue keeps the fixed order of
+/// `fan_guesses`, which its cursor counts in.
+pub(super) fn ranked_fan_guesses(problem: &WindowProblem, config: &PlannerConfig) -> Vec<Guess> {
+    let mut keyed: Vec<(f64, Guess)> = fan_guesses(problem, config)
+        .into_iter()
+        .map(|g| (violation_extent(problem, &g.1), g))
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    keyed.into_iter().map(|(_, g)| g).collect()
+}
+
 /// The largest turn θ one symmetric segment with legs `half_leg` can make
 /// within `turn_radius`: its curvature peaks mid-segment at
 /// sin(θ/2) / (h·cos²(θ/2)), which rises with θ.
@@ -380,6 +395,44 @@ mod tests {
             .expect("a goal-directed guess");
         let verdict = problem.verify(&problem.curves(&z));
         assert!(verdict.is_feasible(), "{:?}", verdict.violations);
+    }
+
+    #[test]
+    fn a_rescue_tries_the_fan_guesses_nearest_to_feasible_first() {
+        // A wall across the goal line: the guesses straight at it break the
+        // clearance most, the wide ones least. The ranking keeps every guess
+        // and orders them by how far each is from meeting the limits.
+        let config = PlannerConfig::default();
+        let wall: Vec<Obstacle> = (-4..=4)
+            .map(|k| Obstacle::fixed(Vec2::new(20.0, 5.0 * k as f64), 3.0))
+            .collect();
+        let problem = WindowProblem::for_test(
+            &config,
+            Some(Vec2::new(7.5, 0.0)),
+            Vec2::new(100.0, 0.0),
+            3,
+            false,
+            &wall,
+        );
+        let fixed = fan_guesses(&problem, &config);
+        let ranked = ranked_fan_guesses(&problem, &config);
+        assert_eq!(ranked.len(), fixed.len());
+        for (kind, z) in &fixed {
+            assert!(
+                ranked.iter().any(|(k, y)| k == kind && y == z),
+                "{kind:?} lost"
+            );
+        }
+        let extents: Vec<f64> = ranked
+            .iter()
+            .map(|(_, z)| violation_extent(&problem, z))
+            .collect();
+        assert!(extents.windows(2).all(|w| w[0] <= w[1]), "{extents:?}");
+        assert_ne!(
+            ranked.iter().map(|g| g.0).collect::<Vec<_>>(),
+            fixed.iter().map(|g| g.0).collect::<Vec<_>>(),
+            "the wall reorders the fan"
+        );
     }
 
     #[test]

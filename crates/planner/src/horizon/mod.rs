@@ -510,7 +510,7 @@ fn fan_problem<'s>(problem: &WindowProblem<'s>) -> WindowProblem<'s> {
 /// Solves `problem` from the fan of rescue starts.
 fn rescue(problem: WindowProblem, config: &PlannerConfig, search: &mut Search) {
     let fan = fan_problem(&problem);
-    let starts = guesses::fan_guesses(&fan, config);
+    let starts = guesses::ranked_fan_guesses(&fan, config);
     search.solve(&fan, starts, true, config.room_to_hold);
 }
 
