@@ -182,8 +182,7 @@ def bucket(n: int) -> str:
     """Doubling buckets of a window's solve count; 0 is a window that kept its warm start."""
     if n == 0:
         return "0"
-    hi = n
-    hi = 1 << (hi - 1).bit_length()
+    hi = 1 << (n - 1).bit_length()
     return str(hi) if hi <= 2 else f"{hi // 2 + 1}–{hi}"
 
 
