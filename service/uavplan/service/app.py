@@ -84,6 +84,8 @@ from uavplan.service.viewer import mount_viewer
 log = logging.getLogger("uavplan.service")
 
 T = TypeVar("T")
+#: A planning route's response type.
+R = TypeVar("R", bound=Response)
 
 #: Slack added to a time budget before a request is abandoned (the core
 #: normally returns within its budget; this is the never-hang backstop).
@@ -370,6 +372,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         finally:
             record(request, kind, failure, budget_ms, timing)
 
+    async def planned(
+        kind: str,
+        request: Request,
+        seat: Seat,
+        budget_ms: float,
+        job: Callable[[float], R],
+        on_infeasible: Callable[[InfeasibleError], R] | None = None,
+    ) -> R:
+        """A planning route's answer: :func:`solve` of ``job``, timed. Bad input is a 422 and the
+        solver's failure a 503; a route with ``on_infeasible`` answers "no plan" with it instead."""
+        try:
+            return timed(request, await solve(kind, request, seat, budget_ms, job))
+        except InvalidInputError as e:
+            raise invalid(e) from None
+        except InfeasibleError as e:
+            if on_infeasible is None:
+                raise unavailable(e) from None
+            return timed(request, on_infeasible(e))
+        except PlanningError as e:
+            raise unavailable(e) from None
+
     def record(
         request: Request, kind: str, failure: BaseException | None, budget_ms: float | None, timing: Timing
     ) -> None:
@@ -531,8 +554,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             raise ApiError(422, e.field, e.reason) from None
         return Response(text, media_type=schemas.EXPORT_MEDIA_TYPES[req.format])
 
-    R = TypeVar("R", bound=Response)
-
     def timed(request: Request, response: R) -> R:
         response.headers["Server-Timing"] = request.state.server_timing
         return response
@@ -570,14 +591,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 result = uavplan.plan_window(**kwargs, time_budget_ms=ms, planner=planner)
                 return answer(result, req.samples_hz, req.geographic())
 
-            try:
-                return timed(request, await solve("window", request, seat, budget, job))
-            except InvalidInputError as e:
-                raise invalid(e) from None
-            except InfeasibleError as e:
-                return timed(request, PlanJSONResponse(infeasible_window(e.reason, req.samples_hz)))
-            except PlanningError as e:
-                raise unavailable(e) from None
+            def no_plan(e: InfeasibleError) -> JSONResponse:
+                return PlanJSONResponse(infeasible_window(e.reason, req.samples_hz))
+
+            return await planned("window", request, seat, budget, job, no_plan)
 
     # --- batches of windows ------------------------------------------------------
 
@@ -714,31 +731,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     return exported(result, req, doc)
                 return answer(result, req.samples_hz, req.geographic())
 
-            try:
-                return timed(request, await solve("mission", request, seat, budget, job))
-            except InvalidInputError as e:
-                raise invalid(e) from None
-            except InfeasibleError as e:
-                return timed(
-                    request,
-                    PlanJSONResponse(
-                        {
-                            "status": "no_safe_plan",
-                            "reached_goal": False,
-                            "reason": e.reason,
-                            "mode": req.mode,
-                            "objective": req.objective,
-                            "segments": [],
-                            "backup": [],
-                            "backup_lap": 0,
-                            "windows": [],
-                            "metrics": None,
-                            "samples": [] if req.samples_hz is not None else None,
-                        }
-                    ),
+            def no_safe_plan(e: InfeasibleError) -> JSONResponse:
+                return PlanJSONResponse(
+                    {
+                        "status": "no_safe_plan",
+                        "reached_goal": False,
+                        "reason": e.reason,
+                        "mode": req.mode,
+                        "objective": req.objective,
+                        "segments": [],
+                        "backup": [],
+                        "backup_lap": 0,
+                        "windows": [],
+                        "metrics": None,
+                        "samples": [] if req.samples_hz is not None else None,
+                    }
                 )
-            except PlanningError as e:
-                raise unavailable(e) from None
+
+            return await planned("mission", request, seat, budget, job, no_safe_plan)
 
     def fleet_steps(req: schemas.FleetMissionRequest) -> dict[str, int]:
         """A fleet mission's ``max_steps`` within ``max_mission_windows``, or a 422 naming it."""
@@ -766,12 +776,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 result = uavplan.plan_fleet_window({**doc, "time_budget_ms": ms}, planner=planner)
                 return PlanJSONResponse(in_both_frames(result, req))
 
-            try:
-                return timed(request, await solve("fleet_window", request, seat, budget, job))
-            except InvalidInputError as e:
-                raise invalid(e) from None
-            except PlanningError as e:
-                raise unavailable(e) from None
+            return await planned("fleet_window", request, seat, budget, job)
 
     @app.post(
         "/fleet/missions",
@@ -792,12 +797,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 result = uavplan.plan_fleet_mission(doc, time_budget_ms=ms, planner=planner)
                 return PlanJSONResponse(in_both_frames(result, req))
 
-            try:
-                return timed(request, await solve("fleet_mission", request, seat, budget, job))
-            except InvalidInputError as e:
-                raise invalid(e) from None
-            except PlanningError as e:
-                raise unavailable(e) from None
+            return await planned("fleet_mission", request, seat, budget, job)
 
     # Public, like the viewer page that loads it before any key is typed: it plans nothing.
     # A plain function, so FastAPI runs it in a worker thread (a dense field takes milliseconds).
