@@ -234,6 +234,9 @@ pub struct ScpStats {
     pub solver_ms: f64,
     /// Interior-point iterations summed over solves.
     pub ipm_iterations: usize,
+    /// Solves that reused the Clarabel solver of the subproblem before
+    /// (the same rows and nonzeros), skipping its setup.
+    pub reused_solvers: usize,
 }
 
 impl ScpStats {
@@ -246,6 +249,7 @@ impl ScpStats {
         self.max_rows = self.max_rows.max(other.max_rows);
         self.solver_ms += other.solver_ms;
         self.ipm_iterations += other.ipm_iterations;
+        self.reused_solvers += other.reused_solvers;
     }
 }
 
@@ -509,6 +513,8 @@ pub struct Solver<'p, 'a> {
     deadline: Option<Instant>,
     /// The most subproblems this run may solve (`within_solves`).
     solve_cap: usize,
+    /// The last subproblem's Clarabel solver, for the next one to reuse.
+    kept: Option<subproblem::KeptSolver>,
 }
 
 /// Where a run stands between iterations.
@@ -553,6 +559,7 @@ impl<'p, 'a> Solver<'p, 'a> {
             will_do: None,
             deadline: None,
             solve_cap: usize::MAX,
+            kept: None,
         }
     }
 
@@ -898,5 +905,35 @@ mod tests {
             .run(z, None);
         assert!(refused.get() >= 1 && refused.get() <= MAX_REFUSED_SETTLES + 1);
         assert!(out.stats.iterations >= free.stats.iterations);
+    }
+
+    #[test]
+    fn a_subproblem_solved_in_the_kept_solver_gets_the_answer_a_new_solver_gives() {
+        // Two trust regions give the same rows with other right-hand
+        // sides: the second solve reuses the first's solver.
+        let (problem, mut curves) = straight_window(12.0);
+        curves[1].p[1].y += 3.0;
+        curves[1].p[2].y += 6.0;
+        let z = problem.decision_vector(&curves);
+        let mut kept = Solver::new(&problem);
+        let lin = kept.linearize(&z, &curves, 4.0);
+        let wide = kept.solve_subproblem(&lin, 4.0).expect("a solve");
+        let narrow = kept.solve_subproblem(&lin, 2.0).expect("a solve");
+        assert_eq!(
+            kept.stats.reused_solvers, 1,
+            "the second solve reused the first's solver"
+        );
+        let mut fresh = Solver::new(&problem);
+        let alone = fresh.solve_subproblem(&lin, 2.0).expect("a solve");
+        assert_eq!(fresh.stats.reused_solvers, 0);
+        assert_eq!(narrow, alone, "bit for bit");
+        // The new data was taken in, not the old answer returned.
+        let moved = |a: &[f64]| {
+            a.iter()
+                .zip(&z)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(moved(&narrow) <= 2.0 + 1e-6 && moved(&wide) > 2.0 + 1e-3);
     }
 }

@@ -6,7 +6,7 @@ use super::rows::Rows;
 use super::{Linearization, Solver};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use std::time::Instant;
 
@@ -167,52 +167,109 @@ fn settings(time_limit: f64) -> Option<DefaultSettings<f64>> {
         .ok()
 }
 
+/// The Clarabel solver of a run's last subproblem, kept for the next one.
+/// Consecutive SCP iterations of one start often give subproblems with the
+/// same rows and nonzeros and only new values; writing those values into
+/// the kept solver (Clarabel's data updates) skips its setup: the AMD
+/// ordering, the symbolic factorisation and the KKT assembly. The interior
+/// point method then starts from its default point as a new solver would,
+/// so the answer does not depend on which path built the solver.
+pub(super) struct KeptSolver {
+    solver: DefaultSolver<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl KeptSolver {
+    /// The kept solver with `sub`'s data written in, when `sub` has its
+    /// cones and the same sparsity pattern (Clarabel checks the pattern).
+    fn reuse(
+        kept: Option<KeptSolver>,
+        data: &SubproblemData,
+        settings: DefaultSettings<f64>,
+    ) -> Option<KeptSolver> {
+        let mut kept = kept.filter(|k| k.cones == data.cones)?;
+        let s = &mut kept.solver;
+        s.update_data(&data.p, &data.q, &data.a, &data.b).ok()?;
+        s.update_settings(settings).ok()?;
+        Some(kept)
+    }
+
+    fn new(data: SubproblemData, settings: DefaultSettings<f64>) -> Option<KeptSolver> {
+        let solver = DefaultSolver::new(&data.p, &data.q, &data.a, &data.b, &data.cones, settings);
+        Some(KeptSolver {
+            solver: solver.ok()?,
+            cones: data.cones,
+        })
+    }
+}
+
+/// A subproblem in Clarabel's arrays: min ½xᵀPx + qᵀx, Ax + s = b, s ∈ K.
+struct SubproblemData {
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    a: CscMatrix<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl SubproblemData {
+    fn of(sub: Subproblem) -> SubproblemData {
+        let nx = sub.next_var;
+        let mut q = vec![0.0; nx];
+        for &(j, v) in &sub.q {
+            q[j] += v;
+        }
+        let pi = sub.pm.iter().map(|t| t.0).collect();
+        let pj = sub.pm.iter().map(|t| t.1).collect();
+        let pv = sub.pm.iter().map(|t| t.2).collect();
+        let rows = sub.rows;
+        SubproblemData {
+            p: CscMatrix::new_from_triplets(nx, nx, pi, pj, pv),
+            q,
+            a: CscMatrix::new_from_triplets(rows.n, nx, rows.i, rows.j, rows.v),
+            b: rows.b,
+            cones: rows.cones,
+        }
+    }
+}
+
 impl Solver<'_, '_> {
     /// Assembles and solves the convex subproblem; returns the new z.
     pub(super) fn solve_subproblem(&mut self, lin: &Linearization, trust: f64) -> Option<Vec<f64>> {
         let sub = assemble(&self.cx, lin, trust);
-        let nx = sub.next_var;
-        let mut qv = vec![0.0; nx];
-        for &(j, v) in &sub.q {
-            qv[j] += v;
-        }
-        let (pi, pj, pv): (Vec<_>, Vec<_>, Vec<_>) =
-            sub.pm
-                .iter()
-                .fold((vec![], vec![], vec![]), |mut acc, &(a, b, v)| {
-                    acc.0.push(a);
-                    acc.1.push(b);
-                    acc.2.push(v);
-                    acc
-                });
-        let pmat = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
-        let rows = sub.rows;
-        let amat = CscMatrix::new_from_triplets(rows.n, nx, rows.i, rows.j, rows.v);
-        self.stats.max_rows = self.stats.max_rows.max(rows.n);
+        let nz = sub.nz;
+        self.stats.max_rows = self.stats.max_rows.max(sub.rows.n);
+        let data = SubproblemData::of(sub);
         let left = self.deadline.map_or(f64::INFINITY, |d| {
             d.saturating_duration_since(Instant::now()).as_secs_f64()
         });
         let settings = settings(left)?;
         self.stats.solves += 1;
-        let mut solver = match DefaultSolver::new(&pmat, &qv, &amat, &rows.b, &rows.cones, settings)
-        {
-            Ok(s) => s,
-            Err(_) => {
-                self.stats.solver_failures += 1;
-                return None;
+        let kept = match KeptSolver::reuse(self.kept.take(), &data, settings.clone()) {
+            Some(kept) => {
+                self.stats.reused_solvers += 1;
+                Some(kept)
             }
+            None => KeptSolver::new(data, settings),
         };
+        let Some(mut kept) = kept else {
+            self.stats.solver_failures += 1;
+            return None;
+        };
+        let solver = &mut kept.solver;
         solver.solve();
         self.stats.solver_ms += solver.solution.solve_time * 1e3;
         self.stats.ipm_iterations += solver.solution.iterations as usize;
-        match solver.solution.status {
+        let z = match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                Some(solver.solution.x[..sub.nz].to_vec())
+                Some(solver.solution.x[..nz].to_vec())
             }
             _ => {
                 self.stats.solver_failures += 1;
                 None
             }
-        }
+        };
+        self.kept = Some(kept);
+        z
     }
 }
