@@ -67,9 +67,10 @@ def window(
 
 def continued(body: dict[str, Any], answer: dict[str, Any]) -> dict[str, Any] | None:
     """The next ``POST /plan`` body of a client flying ``answer``'s first segment, as the guide
-    says: state at the segment's end, ``warm_start`` the plan up to its backup, and
-    ``warm_start_backup`` the backup (a ``continue`` answer may hold one segment before it). None when
-    the answer arrives or leaves nothing after its first segment."""
+    says: state at the segment's end, ``warm_start`` the plan up to its backup,
+    ``warm_start_backup`` the backup (a ``continue`` answer may hold one segment before it), and
+    ``resume_rescue_after`` where a ``continue`` answer's rescue stopped. None when the answer
+    arrives or leaves nothing after its first segment."""
     segments = answer["segments"]
     flying = answer["status"] in ("ok", "deadline", "continue")
     if answer["reached_goal"] or not flying or len(segments) + len(answer["backup"]) < 2:
@@ -86,6 +87,7 @@ def continued(body: dict[str, Any], answer: dict[str, Any]) -> dict[str, Any] | 
         "state": state,
         "warm_start": segments[1 : answer["backup_follows"]],
         "warm_start_backup": answer["backup"],
+        "resume_rescue_after": answer.get("resume_rescue_after", 0),
     }
 
 

@@ -4,6 +4,7 @@ validation error, auth, deadlines, the body cap, metrics, and one real uvicorn."
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 import math
 import os
@@ -1143,3 +1144,39 @@ def test_a_solve_budget_bounds_a_window_that_can_fly_on_and_is_validated(client:
     assert doc["stats"]["solve_budget_spent"] is False
     for bad in (0, 10_001, 2.5):
         assert_error(client.post("/plan", json={**first, "solve_budget": bad}), 422, "solve_budget")
+
+
+def carried_on(client: TestClient, window: dict[str, Any], tries: int) -> list[dict[str, Any]]:
+    """The answers to ``window`` sent again and again, each carrying on the last one's rescue
+    (``resume_rescue_after``), until one is not ``continue`` or ``tries`` are spent."""
+    answers = [client.post("/plan", json=window).json()]
+    while answers[-1]["status"] == "continue" and len(answers) < tries:
+        cursor = answers[-1]["resume_rescue_after"]
+        answers.append(client.post("/plan", json={**window, "resume_rescue_after": cursor}).json())
+    return answers
+
+
+def test_a_window_cut_short_carries_its_rescue_on_into_the_next(client: TestClient) -> None:
+    # A budgeted window that finds no plan answers continue with where its rescue stopped; sent
+    # back, the next window tries the guesses after those instead of the same ones again.
+    found = None
+    for window in mid_mission_windows(seeds=range(1, 21), per_mission=8):
+        window = {**window, "solve_budget": 8}
+        answers = carried_on(client, window, tries=6)
+        if len(answers) > 1 and answers[-1]["status"] == "ok":
+            found = window, answers
+            break
+    assert found is not None, "some window cut short finds its plan by carrying the rescue on"
+    window, answers = found
+    cursors = [a["resume_rescue_after"] for a in answers[:-1]]
+    assert cursors[0] > 0 and all(a < b for a, b in itertools.pairwise(cursors)), cursors
+    assert answers[-1]["resume_rescue_after"] == 0
+    report = verify_window(answers[-1], window, check_start_time=False)
+    assert report.ok, report.violations
+    # Searched afresh, the same window stops where it stopped before: only carrying on found it.
+    again = client.post("/plan", json=window).json()
+    assert again["status"] == "continue" and again["resume_rescue_after"] == cursors[0]
+    for bad in (-1, 1_000_001, 2.5, "3"):
+        assert_error(
+            client.post("/plan", json={**window, "resume_rescue_after": bad}), 422, "resume_rescue_after"
+        )

@@ -28,6 +28,8 @@ SERVICE_TIGHTER_MIN = {
 }
 #: The service caps sizes the core leaves unbounded, so that no request is unbounded work.
 SIZE_CAP = schemas.COORD_BOUND
+#: Bounds of a window request's own fields, which a scenario does not have.
+WINDOW_ONLY = {"resume_rescue_after"}
 
 
 def _constraints(info: FieldInfo) -> dict[str, float]:
@@ -84,7 +86,12 @@ def test_every_core_bound_is_the_services_bound() -> None:
     owners = {"limits.": schemas.Limits, "aircraft.": schemas.Aircraft}
     for path, bound in BOUNDS.items():
         prefix = next((p for p in owners if path.startswith(p)), "")
-        models = [owners[prefix]] if prefix else [schemas.PlanRequest, schemas.Scenario]
+        if prefix:
+            models: list[type[BaseModel]] = [owners[prefix]]
+        elif path in WINDOW_ONLY:
+            models = [schemas.PlanRequest]
+        else:
+            models = [schemas.PlanRequest, schemas.Scenario]
         for model in models:
             name = path.removeprefix(prefix)
             if model is schemas.PlanRequest and name == "segments_per_window":
@@ -116,7 +123,7 @@ def test_the_bounds_table_is_what_the_core_enforces() -> None:
 
 def _just_outside(bound: dict[str, Any]) -> list[float]:
     out = []
-    is_count = bound["field"] in ("segments_per_window", "viability_tail")
+    is_count = bound["field"] in ("segments_per_window", "viability_tail", "resume_rescue_after")
     if bound["min"] is not None:
         lo = bound["min"]
         if is_count:

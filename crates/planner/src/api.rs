@@ -4,6 +4,7 @@
 
 use crate::backup::{closed_lap, lap_after, still_clear};
 use crate::bezier::{QuadBezier, Vec2};
+use crate::bounds;
 use crate::check::{check_chain, Tolerance};
 use crate::error::invalid;
 use crate::guidance::GuideCache;
@@ -192,6 +193,13 @@ pub struct WindowRequestDoc {
     /// and `warm_start` followed by this still verifies from `state`
     /// against what is in view now, the answer is `continue` with it.
     pub warm_start_backup: Option<Vec<SegmentDoc>>,
+    /// The previous answer's `resume_rescue_after`: where a `continue`
+    /// answer's rescue stopped when its solve budget ran out. This window
+    /// tries its warm start and the guide's guess as always, then carries
+    /// the rescue on from there instead of trying again the starting
+    /// guesses that just failed from nearly the same state. 0 searches
+    /// afresh.
+    pub resume_rescue_after: usize,
     /// Wall-clock budget, ms; the best feasible plan found by then is returned.
     pub time_budget_ms: Option<f64>,
 }
@@ -225,6 +233,7 @@ impl Default for WindowRequestDoc {
             solve_budget: c.solve_budget,
             warm_start: None,
             warm_start_backup: None,
+            resume_rescue_after: 0,
             time_budget_ms: None,
         }
     }
@@ -313,6 +322,10 @@ pub struct WindowResponseDoc {
     pub backup_follows: usize,
     /// Segments in the backup's closed lap.
     pub backup_lap: usize,
+    /// On a `continue` answer whose solve budget ran out before any start
+    /// gave a plan, where its rescue stopped: send it back as the next
+    /// window's `resume_rescue_after`. 0 on every other answer.
+    pub resume_rescue_after: usize,
     /// Segments to fly before planning again.
     pub commit: usize,
     /// The plan ends exactly at the goal.
@@ -355,6 +368,7 @@ impl WindowResponseDoc {
             backup: docs(plan.backup.as_ref().map_or(&[][..], |b| &b.segments)),
             backup_follows: plan.backup.as_ref().map_or(0, |b| b.follows),
             backup_lap: plan.backup.as_ref().map_or(0, |b| b.lap_len),
+            resume_rescue_after: 0,
             commit: 1,
             reached_goal: plan.reaches_goal,
             short_last_segment: plan.short_last,
@@ -471,6 +485,7 @@ pub fn run_window(
     let dt = doc.limits.segment_time;
     let warm = warm_segments("warm_start", doc.warm_start.as_ref(), dt)?;
     let warm_backup = warm_segments("warm_start_backup", doc.warm_start_backup.as_ref(), dt)?;
+    let resume_after = bounds::RESUME_RESCUE_AFTER.check_count(doc.resume_rescue_after)?;
     let req = WindowRequest {
         state: State {
             position: v(doc.state.position),
@@ -487,7 +502,7 @@ pub fn run_window(
         leg: None,
         // The previous backup is what a window cut short falls back on.
         solves_left: (!warm_backup.is_empty()).then_some(config.solve_budget),
-        resume_after: 0,
+        resume_after,
     };
     let began = Instant::now();
     match plan_window_accounted(&req) {
@@ -556,6 +571,7 @@ fn continue_answer(
         backup: docs(backup),
         backup_follows: if backup.is_empty() { 0 } else { plan.len() },
         backup_lap: lap,
+        resume_rescue_after: failure.resume_after.unwrap_or(0),
         commit: 1,
         reached_goal: ends_at_goal && backup.is_empty(),
         short_last_segment: false,

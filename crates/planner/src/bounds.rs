@@ -115,9 +115,13 @@ pub const HOLD_HORIZON: Bound = Bound::positive("hold_horizon").with_max(120.0);
 /// Convex subproblems one window may solve: at least one, and few enough
 /// that a window's work stays bounded whatever the caller asks.
 pub const SOLVE_BUDGET: Bound = Bound::count("solve_budget", 1, 10_000);
+/// Where a window carries on the rescue of the one before (a window
+/// request's alone): the cycle of guesses wraps round, so any count is
+/// meaningful; the cap keeps the cursor's sums far from overflow.
+pub const RESUME_RESCUE_AFTER: Bound = Bound::count("resume_rescue_after", 0, 1_000_000);
 
 /// Every bound, as `defaults()` reports them.
-pub const ALL: [Bound; 15] = [
+pub const ALL: [Bound; 16] = [
     SEGMENT_TIME,
     MIN_LENGTH,
     MAX_LENGTH,
@@ -133,6 +137,7 @@ pub const ALL: [Bound; 15] = [
     SAFETY_MARGIN,
     HOLD_HORIZON,
     SOLVE_BUDGET,
+    RESUME_RESCUE_AFTER,
 ];
 
 #[cfg(test)]

@@ -213,6 +213,13 @@ impl WindowResult {
     fn backup_lap(&self) -> usize {
         self.doc.backup_lap
     }
+    /// On a ``"continue"`` answer whose solve budget ran out, where its
+    /// rescue stopped: pass it as the next window's
+    /// ``resume_rescue_after``. 0 on every other answer.
+    #[getter]
+    fn resume_rescue_after(&self) -> usize {
+        self.doc.resume_rescue_after
+    }
     /// Segments to fly before planning again.
     #[getter]
     fn commit(&self) -> usize {

@@ -502,6 +502,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             "backup": [],
             "backup_follows": 0,
             "backup_lap": 0,
+            "resume_rescue_after": 0,
             "commit": 0,
             "reached_goal": False,
             "objective_value": None,

@@ -61,6 +61,8 @@ _BOUNDS: dict[str, Any] = {b["field"]: b for b in DEFAULTS["bounds"]}
 MAX_HOLD_HORIZON: float = float(_BOUNDS["hold_horizon"]["max"])
 #: Largest ``solve_budget`` accepted (the core's bound).
 MAX_SOLVE_BUDGET: int = int(_BOUNDS["solve_budget"]["max"])
+#: Largest ``resume_rescue_after`` accepted (the core's bound).
+MAX_RESUME_RESCUE_AFTER: int = int(_BOUNDS["resume_rescue_after"]["max"])
 #: Most segments a ``warm_start_backup`` may hold: a backup is a transition and laps covering
 #: ``hold_horizon``, so its length grows as ``segment_time`` shrinks; the body cap bounds it too.
 MAX_BACKUP_SEGMENTS = HARD_MAX_OBSTACLES
@@ -354,6 +356,14 @@ class PlanRequest(Geographic):
         description="the previous window's backup: when no new plan is found and warm_start followed by "
         'it still verifies from state, the answer is status "continue" with them',
     )
+    resume_rescue_after: Count = Field(
+        default=DEFAULTS["window_request"]["resume_rescue_after"],
+        ge=0,
+        le=MAX_RESUME_RESCUE_AFTER,
+        description="the previous answer's resume_rescue_after: after a continue whose solve budget ran "
+        "out, this window carries the rescue on where that one stopped instead of trying again the "
+        "starting guesses that just failed; 0 searches afresh",
+    )
     time_budget_ms: BudgetMs | None = Field(
         default=None, description="capped by the server's UAVPLAN_MAX_TIME_BUDGET_MS"
     )
@@ -407,6 +417,7 @@ class PlanRequest(Geographic):
             "solve_budget": d["solve_budget"],
             "warm_start": d.get("warm_start"),
             "warm_start_backup": d.get("warm_start_backup"),
+            "resume_rescue_after": d["resume_rescue_after"],
         }
 
 
@@ -714,6 +725,13 @@ class PlanResponse(Open):
     )
     backup_follows: int = Field(default=0, description="segments of segments the backup follows")
     backup_lap: int = Field(default=0, description="segments in the backup's closed lap")
+    resume_rescue_after: int = Field(
+        default=0,
+        description=(
+            "on a continue answer whose solve budget ran out, where its rescue stopped: send it back "
+            "as the next window's resume_rescue_after; 0 on every other answer"
+        ),
+    )
     commit: int
     reached_goal: bool
     room_to_hold: bool | None = Field(

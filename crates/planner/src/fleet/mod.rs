@@ -295,10 +295,11 @@ fn plan_member(w: &FleetWindow, i: usize, field: &ObstacleField) -> MemberStep {
             via: None,
             goal_is_waypoint: true,
         }),
-        // No solve budget binds a fleet member yet: its rescue is not
-        // carried on from step to step, and without that, in measurement,
-        // budgeted windows in a congested crossing flew on until many
-        // members gave up and held.
+        // No solve budget binds a fleet member: in measurement, budgeted
+        // windows in a congested crossing flew on until members gave up
+        // and held, also with each member's rescue carried on from step
+        // to step (`resume_after`), so the member is bounded by the
+        // deadline alone.
         solves_left: None,
         resume_after: 0,
     };

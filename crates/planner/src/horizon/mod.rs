@@ -577,7 +577,7 @@ fn carried_on(req: &WindowRequest, reports: &[StartReport], arrivals: usize) -> 
         .iter()
         .filter(|r| !leads(&r.kind))
         .count();
-    req.resume_after + tried
+    req.resume_after.saturating_add(tried)
 }
 
 /// The choose phase: the best feasible plan the search found, as segments
