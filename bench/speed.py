@@ -233,6 +233,7 @@ def markdown(
             f"{sum(r['solves']) / r['windows']:.1f} | {r['objective_sum_arrived'] / max(arrived, 1):.2f} |"
         )
     lines += bar_lines(runs, default)
+    lines += median_window_lines(runs, default)
     if baseline:
         lines += baseline_lines(runs, baseline, args.baseline, default)
     if slsqp:
@@ -252,6 +253,35 @@ def bar_lines(runs: list[dict[str, Any]], default: int) -> list[str]:
             for k, v in BAR.items()
         ]
         out.append(f"- {r['objective']}: " + ", ".join(verdicts))
+    return out
+
+
+def median_window_lines(runs: list[dict[str, Any]], default: int) -> list[str]:
+    """What the median window is made of on the paper fields at the default budget: how many
+    windows solve nothing or one subproblem, and of a one-solve window's time, Clarabel's own."""
+    out = [
+        "",
+        "## The median window and Clarabel (paper fields, default budget)",
+        "",
+        "*Clarabel* is Clarabel's own timer over a window's solves (its setup included); the rest of a "
+        "window is the planner's: guesses, linearisation, exact checks and backups.",
+        "",
+        "| objective | windows with 0 solves | with 1 solve | median window's solves "
+        "| 1-solve window p50 ms | its Clarabel p50 ms | Clarabel share (p50) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in (r for r in runs if r["set"] == "paper" and r["solve_budget"] == default):
+        solves, ms, clarabel = r["solves"], r.get("each_window_ms"), r.get("each_solver_ms")
+        if not ms or not clarabel:
+            continue
+        one = [(w, c) for n, w, c in zip(solves, ms, clarabel, strict=True) if n == 1]
+        p50 = statistics.median(w for w, _ in one)
+        c50 = statistics.median(c for _, c in one)
+        share = statistics.median(c / w for w, c in one if w > 0)
+        out.append(
+            f"| {r['objective']} | {solves.count(0) / len(solves):.0%} | {solves.count(1) / len(solves):.0%} "
+            f"| {statistics.median_low(solves)} | {p50:.2f} | {c50:.2f} | {share:.0%} |"
+        )
     return out
 
 

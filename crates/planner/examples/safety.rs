@@ -55,6 +55,8 @@ fn main() {
         let (mut starts, mut solves) = (0usize, 0usize);
         let mut window_ms = Vec::new();
         let mut solves_per_window = Vec::new();
+        // Each window's time and Clarabel's own part of it, in flight order.
+        let (mut each_ms, mut each_solver_ms) = (Vec::new(), Vec::new());
         // Windows after a mission's first: the ones a solve budget binds.
         let mut later_ms = Vec::new();
         let mut objective_sum = 0.0;
@@ -106,6 +108,8 @@ fn main() {
                 starts += w.starts_tried;
                 solves += w.stats.solves;
                 window_ms.push(w.wall_time_ms);
+                each_ms.push(w.wall_time_ms);
+                each_solver_ms.push(w.stats.solver_ms);
                 solves_per_window.push(w.stats.solves);
                 if w.index > 0 {
                     later_ms.push(w.wall_time_ms);
@@ -150,6 +154,8 @@ fn main() {
                     "max": later_ms[later_ms.len() - 1],
                 },
                 "solves": solves_per_window,
+                "each_window_ms": each_ms,
+                "each_solver_ms": each_solver_ms,
                 "objective_sum_arrived": objective_sum,
             });
             println!("JSON {record}");
