@@ -166,10 +166,10 @@ def plan_window(
     ``segments[1:backup_follows]`` (or ``control_points``); with
     ``warm_start_backup``, its ``backup.segments``, a window that finds no
     new plan answers ``status == "continue"`` with those two when they still
-    verify from ``state``. ``resume_rescue_after``: the previous answer's
-    ``resume_rescue_after``; after a ``continue`` whose solve budget ran out, this
-    window carries the rescue on where that one stopped instead of trying again
-    the guesses that just failed. ``None`` takes the planner's default.
+    verify from ``state``. ``None`` takes the planner's default.
+    ``resume_rescue_after``: the previous answer's ``resume_rescue_after``; after a
+    ``continue`` whose solve budget ran out, this window carries the rescue on where
+    that one stopped instead of trying again the guesses that just failed (0: afresh).
     ``trajectory_obstacles``: other aircraft's predicted flights, each ``{"segments": [...],
     "lap": n, "radius": r, "radius_growth": g}`` (segment documents on the window's segment grid,
     the last ``lap`` a closed lap repeated), kept ``radius`` metres from at every instant.

@@ -194,6 +194,7 @@ impl KeptSolver {
         Some(kept)
     }
 
+    /// A new solver for `data`; `None` when Clarabel refuses to set it up.
     fn new(data: SubproblemData, settings: DefaultSettings<f64>) -> Option<KeptSolver> {
         let solver = DefaultSolver::new(&data.p, &data.q, &data.a, &data.b, &data.cones, settings);
         Some(KeptSolver {
