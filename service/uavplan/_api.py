@@ -135,7 +135,7 @@ def plan_window(
     solve_budget: int | None = None,
     warm_start: Iterable[Any] | np.ndarray | None = None,
     warm_start_backup: Iterable[Any] | np.ndarray | None = None,
-    resume_rescue_after: int = 0,
+    resume_rescue_after: int | None = None,
     time_budget_ms: float | None = None,
     planner: Planner | None = None,
 ) -> WindowResult:
@@ -169,7 +169,8 @@ def plan_window(
     verify from ``state``. ``None`` takes the planner's default.
     ``resume_rescue_after``: the previous answer's ``resume_rescue_after``; after a
     ``continue`` whose solve budget ran out, this window carries the rescue on where
-    that one stopped instead of trying again the guesses that just failed (0: afresh).
+    that one stopped instead of trying again the guesses that just failed; ``None``
+    searches afresh.
     ``trajectory_obstacles``: other aircraft's predicted flights, each ``{"segments": [...],
     "lap": n, "radius": r, "radius_growth": g}`` (segment documents on the window's segment grid,
     the last ``lap`` a closed lap repeated), kept ``radius`` metres from at every instant.
@@ -218,7 +219,7 @@ def plan_window(
         doc["warm_start"] = _segments(warm_start)
     if warm_start_backup is not None:
         doc["warm_start_backup"] = _segments(warm_start_backup)
-    if resume_rescue_after != 0:
+    if resume_rescue_after is not None:
         doc["resume_rescue_after"] = resume_rescue_after
     if time_budget_ms is not None:
         doc["time_budget_ms"] = time_budget_ms
